@@ -1,0 +1,92 @@
+"""Metrics of a run, one definition used by the CLI, the tests and the benchmarks.
+
+See DESIGN.md, "Metrics". Every function takes the structured result array of a run
+(fields ``time``, ``y``, ``y_d``, ``p_P``, ``p_Pd``, ``u_P``, ``u_N``, ``m_air``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["REACH_TOLERANCE", "METRIC_UNITS", "compute_metrics", "reaching_time"]
+
+#: Band of the convergence metric [m].
+REACH_TOLERANCE = 0.5e-3
+
+#: Metric names and units, in the order they are printed.
+METRIC_UNITS = {
+    "max_pos_error_mm": "mm",
+    "steady_pos_error_mm": "mm",
+    "max_pressure_error_bar": "bar",
+    "tv_uP_V_per_s": "V/s",
+    "tv_uN_V_per_s": "V/s",
+    "air_g": "g",
+    "reaching_time_s": "s",
+}
+
+
+def reaching_time(t, err, tol=REACH_TOLERANCE):
+    """First time after which ``|err|`` stays below ``tol``; NaN if it never settles.
+
+    Parameters
+    ----------
+    t, err : array_like
+        Time [s] and position error [m].
+    tol : float
+        Band [m].
+
+    Examples
+    --------
+    >>> reaching_time([0, 1, 2, 3], [1.0, 0.0, 1.0, 0.0], tol=0.5)
+    3.0
+    """
+    t = np.asarray(t, dtype=float)
+    outside = np.flatnonzero(np.abs(np.asarray(err, dtype=float)) >= tol)
+    if outside.size == 0:
+        return float(t[0])
+    last = outside[-1]
+    return float("nan") if last == t.size - 1 else float(t[last + 1])
+
+
+def compute_metrics(data, dwell_intervals, scenario="tracking"):
+    """Compute the metrics of DESIGN from a run.
+
+    Parameters
+    ----------
+    data : numpy structured array
+        Result of a run.
+    dwell_intervals : list of (float, float)
+        Dwell intervals [s] of the reference (see ``TrajectoryParameters.dwell_intervals``).
+    scenario : {"tracking", "convergence"}
+        ``reaching_time_s`` is added for the convergence scenario.
+
+    Returns
+    -------
+    dict
+        ``max_pos_error_mm``: max |y - y_d| [mm]; ``steady_pos_error_mm``: mean |y - y_d|
+        over the last half of each dwell, worst dwell [mm]; ``max_pressure_error_bar``:
+        max |p_P - p_Pd| [bar]; ``tv_uP_V_per_s``, ``tv_uN_V_per_s``: total variation of
+        each input per second [V/s]; ``air_g``: air drawn from the supply [g];
+        ``reaching_time_s`` (convergence only) [s].
+    """
+    t = np.asarray(data["time"], dtype=float)
+    err = np.abs(np.asarray(data["y"]) - np.asarray(data["y_d"]))
+    duration = t[-1] - t[0]
+    if duration <= 0:
+        raise ValueError("a run needs at least two samples to compute its metrics")
+    steady = 0.0
+    for a, b in dwell_intervals:
+        mask = (t >= a + 0.5 * (b - a)) & (t <= b)
+        if mask.any():
+            steady = max(steady, float(err[mask].mean()))
+    out = {
+        "max_pos_error_mm": float(err.max() * 1e3),
+        "steady_pos_error_mm": steady * 1e3,
+        "max_pressure_error_bar": float(np.abs(data["p_P"] - data["p_Pd"]).max() / 1e5),
+        "tv_uP_V_per_s": float(np.abs(np.diff(data["u_P"])).sum() / duration),
+        "tv_uN_V_per_s": float(np.abs(np.diff(data["u_N"])).sum() / duration),
+        "air_g": float(data["m_air"][-1] * 1e3),
+    }
+    if scenario == "convergence":
+        out["reaching_time_s"] = reaching_time(t, np.asarray(data["y"]) - np.asarray(data["y_d"]))
+    return out

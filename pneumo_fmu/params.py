@@ -1,0 +1,328 @@
+"""Bench parameters, plant-fidelity effects and controller gains.
+
+One place for every number of the bench (``shared/DESIGN.md``, "Representative bench"):
+frozen dataclasses validated on construction. A bad value raises :class:`ValueError`
+naming the parameter, its value and the allowed range.
+
+Units are SI throughout; pressures are absolute [Pa].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+
+__all__ = [
+    "BenchParameters",
+    "RealisticEffects",
+    "SensorParameters",
+    "ControllerGains",
+    "IDEAL_EFFECTS",
+    "REALISTIC_EFFECTS",
+    "effects_for",
+    "check_range",
+]
+
+#: Normal density of air at 293.15 K and 1 bar used by ISO 6358 [kg/m3].
+RHO0 = 1.185
+#: Reference temperature of ISO 6358 [K].
+T0_ISO = 293.15
+
+
+def check_range(name, value, low=None, high=None, *, low_open=True, high_open=False):
+    """Check that a parameter is a finite number within a range.
+
+    Parameters
+    ----------
+    name : str
+        Parameter name, used in the message.
+    value : float
+        Value to check.
+    low, high : float or None
+        Bounds of the allowed range (None: unbounded on that side).
+    low_open, high_open : bool
+        Whether the corresponding bound is excluded.
+
+    Returns
+    -------
+    float
+        ``value`` as a float.
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is NaN, infinite or outside the range; the message names the
+        parameter, its value and the allowed range.
+
+    Examples
+    --------
+    >>> check_range("M", 17.0, 0.0)
+    17.0
+    >>> check_range("M", -1.0, 0.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: parameter M = -1.0 is outside the allowed range (0, inf)
+    """
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"parameter {name} = {value!r} is not a number") from None
+    lo_txt = "-inf" if low is None else f"{low:g}"
+    hi_txt = "inf" if high is None else f"{high:g}"
+    opening = "(" if low_open or low is None else "["
+    closing = ")" if high_open or high is None else "]"
+    rng = f"{opening}{lo_txt}, {hi_txt}{closing}"
+    bad = not math.isfinite(x)
+    if low is not None and (x <= low if low_open else x < low):
+        bad = True
+    if high is not None and (x >= high if high_open else x > high):
+        bad = True
+    if bad:
+        raise ValueError(f"parameter {name} = {value!r} is outside the allowed range {rng}")
+    return x
+
+
+class _Validated:
+    """Mixin: ``replace`` returning a re-validated copy, and ``as_dict``."""
+
+    def replace(self, **changes):
+        """Return a validated copy with some fields changed."""
+        names = {f.name for f in fields(self)}
+        for key in changes:
+            if key not in names:
+                raise ValueError(
+                    f"unknown parameter {key!r} for {type(self).__name__}; "
+                    f"known: {', '.join(sorted(names))}"
+                )
+        return replace(self, **changes)
+
+    def as_dict(self):
+        """Return the parameters as a ``{name: float}`` dictionary."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class BenchParameters(_Validated):
+    """Electropneumatic bench: cylinder, load, gas and servodistributor valves.
+
+    Parameters
+    ----------
+    M : float
+        Moving mass [kg].
+    l : float
+        Stroke [m]; y = 0 at mid-stroke, end stops at +/- l/2.
+    S_P, S_N : float
+        Piston areas on the P (cap) and N (rod) side [m2].
+    V_DP, V_DN : float
+        Dead volumes at each end, piping included [m3].
+    b : float
+        Viscous friction coefficient [N.s/m].
+    k : float
+        Polytropic constant [-], in [1, 1.4].
+    r : float
+        Gas constant of air per unit mass [J/(kg.K)].
+    T : float
+        Supply (and chamber) temperature [K].
+    p_s, p_atm : float
+        Supply and atmospheric pressures, absolute [Pa]; p_s > p_atm.
+    C_max : float
+        ISO 6358 sonic conductance of a fully open valve path [m3/(s.Pa)].
+    b_cr : float
+        ISO 6358 critical pressure ratio [-], in (0, 1).
+    leak : float
+        Null leakage: conductance of each path at zero opening, as a fraction of C_max [-].
+    u_max : float
+        Valve input saturation [V]; the valve opening is u / u_max.
+    """
+
+    M: float = 17.0
+    l: float = 0.5  # noqa: E741 - the paper's symbol for the stroke
+    S_P: float = math.pi * 0.025**2
+    S_N: float = math.pi * (0.025**2 - 0.010**2)
+    V_DP: float = 5e-5
+    V_DN: float = 5e-5
+    b: float = 20.0
+    k: float = 1.2
+    r: float = 287.0
+    T: float = 293.15
+    p_s: float = 7e5
+    p_atm: float = 1.013e5
+    C_max: float = 2.5e-8
+    b_cr: float = 0.3
+    leak: float = 0.02
+    u_max: float = 10.0
+
+    def __post_init__(self):
+        for name in ("M", "l", "S_P", "S_N", "V_DP", "V_DN", "r", "T", "p_atm", "C_max", "u_max"):
+            check_range(name, getattr(self, name), 0.0)
+        check_range("b", self.b, 0.0, low_open=False)
+        check_range("k", self.k, 1.0, 1.4, low_open=False)
+        check_range("b_cr", self.b_cr, 0.0, 1.0, high_open=True)
+        check_range("leak", self.leak, 0.0, 1.0, low_open=False, high_open=True)
+        check_range("p_s", self.p_s, self.p_atm)
+
+    @property
+    def F_ext(self):
+        """External force of the atmosphere on the rod, p_atm (S_P - S_N) [N]."""
+        return self.p_atm * (self.S_P - self.S_N)
+
+    @property
+    def V_P0(self):
+        """Volume of chamber P at y = 0, V_DP + S_P l/2 [m3]."""
+        return self.V_DP + self.S_P * self.l / 2
+
+    @property
+    def V_N0(self):
+        """Volume of chamber N at y = 0, V_DN + S_N l/2 [m3]."""
+        return self.V_DN + self.S_N * self.l / 2
+
+
+@dataclass(frozen=True)
+class RealisticEffects(_Validated):
+    """Effects of the ``realistic`` plant that the controller's model does not have.
+
+    Parameters
+    ----------
+    tau_spool : float
+        First-order time constant of each valve spool [s] (0: no lag).
+    F_c : float
+        Coulomb friction force [N].
+    v_c : float
+        Velocity scale of the regularised Coulomb friction F_c tanh(v / v_c) [m/s].
+    b_factor : float
+        Viscous friction of the plant as a multiple of the controller's nominal b [-].
+    valve : str
+        Flow model of the plant: ``"iso6358"`` (physical valve) or ``"affine"`` (the fitted
+        polynomials the controller uses).
+    """
+
+    tau_spool: float = 2e-3
+    F_c: float = 30.0
+    v_c: float = 1e-3
+    b_factor: float = 2.0
+    valve: str = "iso6358"
+
+    def __post_init__(self):
+        check_range("tau_spool", self.tau_spool, 0.0, low_open=False)
+        check_range("F_c", self.F_c, 0.0, low_open=False)
+        check_range("v_c", self.v_c, 0.0)
+        check_range("b_factor", self.b_factor, 0.0, low_open=False)
+        if self.valve not in ("iso6358", "affine"):
+            raise ValueError(f"valve model {self.valve!r} is not one of 'iso6358', 'affine'")
+
+
+@dataclass(frozen=True)
+class SensorParameters(_Validated):
+    """Sensing chain of the bench (DESIGN, "Plant fidelity").
+
+    Parameters
+    ----------
+    sigma_y : float
+        Potentiometer noise, standard deviation [m].
+    sigma_v : float
+        Velocity noise after analog differentiation [m/s].
+    sigma_p : float
+        Pressure sensor noise [Pa].
+    f_v : float
+        Cut-off of the first-order low-pass on the differentiated position [Hz]
+        (0: no filter, the true velocity is measured).
+    adc_bits : int
+        Converter resolution [bit] (0: no quantisation).
+    p_range : float
+        Span of the pressure converters, 0 to p_range [Pa].
+    seed : int
+        Seed of the noise generator (>= 0).
+    """
+
+    sigma_y: float = 10e-6
+    sigma_v: float = 2e-3
+    sigma_p: float = 500.0
+    f_v: float = 150.0
+    adc_bits: int = 16
+    p_range: float = 10e5
+    seed: int = 0
+
+    def __post_init__(self):
+        for name in ("sigma_y", "sigma_v", "sigma_p", "f_v"):
+            check_range(name, getattr(self, name), 0.0, low_open=False)
+        check_range("adc_bits", self.adc_bits, 0, 32, low_open=False)
+        check_range("p_range", self.p_range, 0.0)
+        check_range("seed", self.seed, 0, 2**63, low_open=False)
+
+    @property
+    def noiseless(self):
+        """True if the chain adds no noise, no quantisation and no filter."""
+        return (
+            self.sigma_y == 0 and self.sigma_v == 0 and self.sigma_p == 0
+            and self.f_v == 0 and self.adc_bits == 0
+        )
+
+
+#: Ideal plant: the controller's affine flow model, viscous friction only, no sensor effects.
+IDEAL_EFFECTS = RealisticEffects(tau_spool=0.0, F_c=0.0, b_factor=1.0, valve="affine")
+#: Realistic plant (default): ISO 6358 valve, spool lag, Coulomb friction, 2 x viscous.
+REALISTIC_EFFECTS = RealisticEffects()
+#: Perfect sensors, used with the ideal plant.
+IDEAL_SENSORS = SensorParameters(
+    sigma_y=0.0, sigma_v=0.0, sigma_p=0.0, f_v=0.0, adc_bits=0
+)
+
+PLANT_FIDELITIES = ("ideal", "realistic")
+
+
+def effects_for(fidelity):
+    """Return ``(RealisticEffects, SensorParameters)`` for a plant fidelity name.
+
+    Parameters
+    ----------
+    fidelity : {"ideal", "realistic"}
+    """
+    if fidelity == "ideal":
+        return IDEAL_EFFECTS, IDEAL_SENSORS
+    if fidelity == "realistic":
+        return REALISTIC_EFFECTS, SensorParameters()
+    raise ValueError(f"plant fidelity {fidelity!r} is not one of {', '.join(PLANT_FIDELITIES)}")
+
+
+@dataclass(frozen=True)
+class ControllerGains(_Validated):
+    """Gains of the sliding-mode controller (paper, section III).
+
+    Parameters
+    ----------
+    lambda_ : float
+        Slope of the position sliding variable s1 = lambda (y - y_d) + (v - v_d) [1/s] (20).
+    lambda_m, lambda_M : float
+        Twisting gains (34) [m/s3], lambda_M > lambda_m > 0.
+    alpha : float
+        Gain of the prescribed convergence law (35) [m/s3].
+    k : float
+        Coefficient of g(s1) = -k |s1|^(1/2) sgn(s1) (36) [m^(1/2)/s^(3/2)].
+    C1 : float
+        Bound (32) on the pressure-loop perturbation [Pa/s].
+    k1 : float
+        Margin of the pressure law v2 = -(C1 + k1) sgn(s2) (33) [Pa/s].
+    tau_a : float
+        Time constant of the first-order filter on the differentiated velocity [s]
+        (0: raw backward difference).
+    """
+
+    lambda_: float = 20.0
+    lambda_m: float = 40.0
+    lambda_M: float = 150.0
+    alpha: float = 120.0
+    k: float = 10.0
+    C1: float = 1.0e5
+    k1: float = 1.0e5
+    tau_a: float = 2e-3
+
+    def __post_init__(self):
+        for name in ("lambda_", "lambda_m", "lambda_M", "alpha", "k"):
+            check_range(name, getattr(self, name), 0.0)
+        check_range("C1", self.C1, 0.0, low_open=False)
+        check_range("k1", self.k1, 0.0)
+        check_range("tau_a", self.tau_a, 0.0, low_open=False)
+        if not self.lambda_M > self.lambda_m:
+            raise ValueError(
+                f"parameter lambda_M = {self.lambda_M!r} must exceed lambda_m = {self.lambda_m!r}"
+            )

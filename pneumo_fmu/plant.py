@@ -1,0 +1,453 @@
+"""Electropneumatic plant, model (1) of the paper, with end stops and the realistic effects.
+
+State vector ``x`` (8 floats):
+
+====  ========  ======  ===============================================================
+ i    name      unit    meaning
+====  ========  ======  ===============================================================
+ 0    y         m       piston position, 0 at mid-stroke
+ 1    v         m/s     velocity
+ 2    p_P       Pa      pressure of chamber P (absolute)
+ 3    p_N       Pa      pressure of chamber N (absolute)
+ 4    m_air     kg      air mass drawn from the supply since t = 0
+ 5    x_P       V       spool position of valve P, as an equivalent voltage (lag state)
+ 6    x_N       V       spool position of valve N
+ 7    v_f       m/s     analog differentiator + first-order low-pass of the position
+====  ========  ======  ===============================================================
+
+Model (1)::
+
+    dy/dt   = v
+    dv/dt   = (S_P p_P - S_N p_N - b v - F_c tanh(v / v_c) - F_ext) / M
+    dp_P/dt = k r T / V_P(y) (q_P - S_P p_P v / (r T))
+    dp_N/dt = k r T / V_N(y) (q_N + S_N p_N v / (r T))
+
+with V_P(y) = V_DP + S_P (l/2 + y), V_N(y) = V_DN + S_N (l/2 - y), F_ext = p_atm (S_P - S_N).
+The flows q are those of the physical valve (:func:`pneumo_fmu.valve.valve_flow`) driven by
+the lagged spool, or, for the ``ideal`` plant, the controller's affine model itself.
+
+End stops at +/- l/2 are inelastic: the piston stops there, and a force pushing outwards
+does not move it. Coulomb friction is regularised (tanh, velocity scale ``v_c``) so that the
+right-hand side stays Lipschitz and a fixed-step Runge-Kutta scheme converges.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+
+from .params import BenchParameters, RealisticEffects, SensorParameters, check_range
+from .valve import fit_affine_model, iso6358_flow
+
+__all__ = [
+    "PlantConstants",
+    "rhs",
+    "core_rhs",
+    "integrate",
+    "equilibrium_p_N",
+    "SensorChain",
+    "Plant",
+    "STATE_NAMES",
+]
+
+STATE_NAMES = ("y", "v", "p_P", "p_N", "m_air", "x_P", "x_N", "v_f")
+
+#: Largest integration sub-step inside a control period [s].
+H_MAX = 1e-4
+#: Pressure floor kept by the integrator [Pa] (never reached by the physics).
+P_FLOOR = 1.0
+
+
+class PlantConstants:
+    """Flat, precomputed constants of the plant's right-hand side (hot path).
+
+    Parameters
+    ----------
+    bench : BenchParameters
+    effects : RealisticEffects
+    valve_model : AffineValveModel, optional
+        Used when ``effects.valve == "affine"``; fitted from ``bench`` when omitted.
+    f_v : float
+        Cut-off of the velocity low-pass [Hz] (0: the filter state follows v exactly).
+    """
+
+    __slots__ = (
+        "bench", "effects", "valve_model", "M", "half", "S_P", "S_N", "V_P0", "V_N0",
+        "b", "F_c", "v_c", "F_ext", "krT", "k", "rT", "p_s", "p_atm", "b_cr", "T",
+        "c_leak", "c_open", "u_max", "inv_tau", "w_v", "affine",
+    )
+
+    def __init__(self, bench, effects, valve_model=None, f_v=0.0):
+        self.bench = bench
+        self.effects = effects
+        self.affine = effects.valve == "affine"
+        if self.affine and valve_model is None:
+            valve_model = fit_affine_model(bench)
+        self.valve_model = valve_model
+        self.M = bench.M
+        self.half = bench.l / 2
+        self.S_P = bench.S_P
+        self.S_N = bench.S_N
+        self.V_P0 = bench.V_P0
+        self.V_N0 = bench.V_N0
+        self.b = bench.b * effects.b_factor
+        self.F_c = effects.F_c
+        self.v_c = effects.v_c
+        self.F_ext = bench.F_ext
+        self.k = bench.k
+        self.rT = bench.r * bench.T
+        self.krT = bench.k * self.rT
+        self.p_s = bench.p_s
+        self.p_atm = bench.p_atm
+        self.b_cr = bench.b_cr
+        self.T = bench.T
+        self.c_leak = bench.C_max * bench.leak
+        self.c_open = bench.C_max * (1.0 - bench.leak)
+        self.u_max = bench.u_max
+        self.inv_tau = 0.0 if effects.tau_spool == 0 else 1.0 / effects.tau_spool
+        self.w_v = 2.0 * math.pi * f_v
+
+
+def _flows(u, p, c):
+    """(flow into the chamber, flow drawn from the supply) for one valve [kg/s]."""
+    if c.affine:
+        q = c.valve_model.flow(u, p)
+        return q, (q if q > 0.0 else 0.0)
+    x = u / c.u_max
+    x = 1.0 if x > 1.0 else (-1.0 if x < -1.0 else x)
+    c_sup = c.c_leak + c.c_open * (x if x > 0.0 else 0.0)
+    c_exh = c.c_leak + c.c_open * (-x if x < 0.0 else 0.0)
+    q_sup = iso6358_flow(c_sup, c.p_s, p, c.b_cr, c.T)
+    return q_sup - iso6358_flow(c_exh, p, c.p_atm, c.b_cr, c.T), q_sup
+
+
+def core_rhs(x, s_P, s_N, c):
+    """Derivatives of y, v, p_P, p_N, m_air and v_f for given spool positions.
+
+    Parameters
+    ----------
+    x : sequence of float
+        State (see the module table); the spool entries are not read.
+    s_P, s_N : float
+        Spool positions as equivalent voltages [V] (the inputs themselves when there is no
+        spool lag).
+    c : PlantConstants
+
+    Returns
+    -------
+    tuple of float
+        ``(dy, dv, dp_P, dp_N, dm_air, dv_f)``.
+    """
+    y, v, p_P, p_N = x[0], x[1], x[2], x[3]
+    q_P, sup_P = _flows(s_P, p_P, c)
+    q_N, sup_N = _flows(s_N, p_N, c)
+    f = c.S_P * p_P - c.S_N * p_N - c.b * v - c.F_ext
+    if c.F_c:
+        f -= c.F_c * math.tanh(v / c.v_c)
+    acc = f / c.M
+    if (y >= c.half and v >= 0.0 and f > 0.0) or (y <= -c.half and v <= 0.0 and f < 0.0):
+        acc = 0.0
+    V_P = c.V_P0 + c.S_P * y
+    V_N = c.V_N0 - c.S_N * y
+    dp_P = (c.krT * q_P - c.k * c.S_P * p_P * v) / V_P
+    dp_N = (c.krT * q_N + c.k * c.S_N * p_N * v) / V_N
+    dv_f = (v - x[7]) * c.w_v if c.w_v else 0.0
+    return v, acc, dp_P, dp_N, sup_P + sup_N, dv_f
+
+
+def rhs(x, u_P, u_N, c):
+    """Right-hand side dx/dt of the whole plant model for held valve voltages.
+
+    The spool lag is the linear ODE tau dx_P/dt = sat(u_P) - x_P (and likewise for N). This
+    form is the model's definition (and what a general-purpose solver integrates); the
+    fixed-step :func:`integrate` solves the spool part exactly instead.
+
+    Parameters
+    ----------
+    x : sequence of float
+        State (see the module table).
+    u_P, u_N : float
+        Valve voltages [V], held over the control period (zero-order hold).
+    c : PlantConstants
+
+    Returns
+    -------
+    list of float
+        dx/dt, same layout as ``x``.
+    """
+    if c.inv_tau:
+        sat = c.u_max
+        uP = sat if u_P > sat else (-sat if u_P < -sat else u_P)
+        uN = sat if u_N > sat else (-sat if u_N < -sat else u_N)
+        dxP = (uP - x[5]) * c.inv_tau
+        dxN = (uN - x[6]) * c.inv_tau
+        s_P, s_N = x[5], x[6]
+    else:
+        dxP = dxN = 0.0
+        s_P, s_N = u_P, u_N
+    dy, dv, dp_P, dp_N, dm, dv_f = core_rhs(x, s_P, s_N, c)
+    return [dy, dv, dp_P, dp_N, dm, dxP, dxN, dv_f]
+
+
+def _project(x, c):
+    """Apply the end stops and the pressure floor in place."""
+    y = x[0]
+    if y > c.half:
+        x[0] = c.half
+        if x[1] > 0.0:
+            x[1] = 0.0
+    elif y < -c.half:
+        x[0] = -c.half
+        if x[1] < 0.0:
+            x[1] = 0.0
+    if x[2] < P_FLOOR:
+        x[2] = P_FLOOR
+    if x[3] < P_FLOOR:
+        x[3] = P_FLOOR
+    return x
+
+
+def _rk4(x, spool, t, h, c):
+    """One RK4 step of ``core_rhs`` from t to t + h; ``spool(t)`` gives (s_P, s_N)."""
+    sP1, sN1 = spool(t)
+    sP2, sN2 = spool(t + 0.5 * h)
+    sP4, sN4 = spool(t + h)
+    y, v, pP, pN, m, xP, xN, vf = x
+    k1 = core_rhs(x, sP1, sN1, c)
+    hh = 0.5 * h
+    x2 = (y + hh * k1[0], v + hh * k1[1], pP + hh * k1[2], pN + hh * k1[3], 0.0, 0.0, 0.0,
+          vf + hh * k1[5])
+    k2 = core_rhs(x2, sP2, sN2, c)
+    x3 = (y + hh * k2[0], v + hh * k2[1], pP + hh * k2[2], pN + hh * k2[3], 0.0, 0.0, 0.0,
+          vf + hh * k2[5])
+    k3 = core_rhs(x3, sP2, sN2, c)
+    x4 = (y + h * k3[0], v + h * k3[1], pP + h * k3[2], pN + h * k3[3], 0.0, 0.0, 0.0,
+          vf + h * k3[5])
+    k4 = core_rhs(x4, sP4, sN4, c)
+    h6 = h / 6.0
+    return _project([
+        y + h6 * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0]),
+        v + h6 * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1]),
+        pP + h6 * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2]),
+        pN + h6 * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3]),
+        m + h6 * (k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4]),
+        xP,
+        xN,
+        vf + h6 * (k1[5] + 2.0 * (k2[5] + k3[5]) + k4[5]),
+    ], c)
+
+
+def _zero_crossing(x0, u, tau, dt):
+    """Time in (0, dt) where x0 + (u - x0)(1 - exp(-t / tau)) crosses zero, or None."""
+    if x0 == 0.0 or u == 0.0 or (x0 > 0.0) == (u > 0.0):
+        return None
+    t = tau * math.log((u - x0) / u)
+    return t if 0.0 < t < dt else None
+
+
+def integrate(x, u_P, u_N, dt, c, h_max=H_MAX):
+    """Integrate the plant over one control period ``dt`` with held inputs.
+
+    The spool lag, linear with a constant input, is solved exactly; the rest of the state
+    is integrated by classical RK4 with equal sub-steps no longer than ``h_max``. The period
+    is first split where a spool crosses zero (the valve switches from its exhaust to its
+    supply path there, a kink in the flow), so that each RK4 segment is smooth.
+
+    Parameters
+    ----------
+    x : sequence of float
+        State at the start of the period.
+    u_P, u_N : float
+        Held valve voltages [V].
+    dt : float
+        Period [s], > 0.
+    c : PlantConstants
+    h_max : float
+        Largest sub-step [s].
+
+    Returns
+    -------
+    list of float
+        State at the end of the period.
+    """
+    x = list(x)
+    if c.inv_tau:
+        sat = c.u_max
+        uP = sat if u_P > sat else (-sat if u_P < -sat else u_P)
+        uN = sat if u_N > sat else (-sat if u_N < -sat else u_N)
+        xP0, xN0, inv_tau = x[5], x[6], c.inv_tau
+        exp = math.exp
+
+        def spool(t):
+            e = exp(-t * inv_tau)
+            return uP + (xP0 - uP) * e, uN + (xN0 - uN) * e
+
+        tau = 1.0 / inv_tau
+        cuts = sorted(
+            t for t in (_zero_crossing(xP0, uP, tau, dt), _zero_crossing(xN0, uN, tau, dt))
+            if t is not None
+        )
+    else:
+        def spool(t):
+            return u_P, u_N
+
+        cuts = []
+    t0 = 0.0
+    for t1 in cuts + [dt]:
+        span = t1 - t0
+        if span <= 0.0:
+            continue
+        n = max(1, math.ceil(span / h_max - 1e-9))
+        h = span / n
+        for i in range(n):
+            x = _rk4(x, spool, t0 + i * h, h, c)
+        t0 = t1
+    x[5], x[6] = spool(dt)
+    if not c.w_v:
+        x[7] = x[1]
+    return x
+
+
+def equilibrium_p_N(p_P, bench):
+    """Pressure of chamber N that balances ``p_P`` at rest [Pa]: S_P p_P - S_N p_N = F_ext."""
+    return (bench.S_P * p_P - bench.F_ext) / bench.S_N
+
+
+class SensorChain:
+    """The bench's sensing chain, seeded and reproducible.
+
+    Position: potentiometer with Gaussian noise, through an ``adc_bits`` converter spanning
+    the stroke. Velocity: the plant's low-pass state ``v_f`` (analog differentiation and
+    first-order filter) plus noise. Pressures: noise, then converters spanning 0..p_range.
+
+    Parameters
+    ----------
+    sensors : SensorParameters
+    stroke : float
+        Stroke l [m], the span of the position converter.
+    """
+
+    def __init__(self, sensors, stroke):
+        self.sensors = sensors
+        self.stroke = stroke
+        self.rng = random.Random(sensors.seed)
+        bits = sensors.adc_bits
+        self._q_y = stroke / 2**bits if bits else 0.0
+        self._q_p = sensors.p_range / 2**bits if bits else 0.0
+
+    def reset(self):
+        """Restart the noise sequence from the seed."""
+        self.rng.seed(self.sensors.seed)
+
+    @staticmethod
+    def _adc(value, lo, hi, q):
+        if not q:
+            return value
+        n = round((value - lo) / q)
+        n_max = round((hi - lo) / q) - 1
+        n = 0 if n < 0 else (n_max if n > n_max else n)
+        return lo + n * q
+
+    def measure(self, x):
+        """Return the measured ``(y, v, p_P, p_N)`` for the plant state ``x``."""
+        s = self.sensors
+        gauss = self.rng.gauss
+        half = self.stroke / 2
+        y = x[0] + (gauss(0.0, s.sigma_y) if s.sigma_y else 0.0)
+        v = x[7] + (gauss(0.0, s.sigma_v) if s.sigma_v else 0.0)
+        p_P = x[2] + (gauss(0.0, s.sigma_p) if s.sigma_p else 0.0)
+        p_N = x[3] + (gauss(0.0, s.sigma_p) if s.sigma_p else 0.0)
+        return (
+            self._adc(y, -half, half, self._q_y),
+            v,
+            self._adc(p_P, 0.0, s.p_range, self._q_p),
+            self._adc(p_N, 0.0, s.p_range, self._q_p),
+        )
+
+    def get_state(self):
+        """Generator state as JSON-serialisable plain data."""
+        version, internal, gauss_next = self.rng.getstate()
+        return [version, list(internal), gauss_next]
+
+    def set_state(self, state):
+        """Restore a state returned by :meth:`get_state`."""
+        version, internal, gauss_next = state
+        self.rng.setstate((version, tuple(internal), gauss_next))
+
+
+class Plant:
+    """Stateful plant: integrates model (1) over control periods and measures it.
+
+    Parameters
+    ----------
+    bench : BenchParameters, optional
+    effects : RealisticEffects, optional
+        Defaults to the realistic plant.
+    sensors : SensorParameters, optional
+    x0 : tuple of float, optional
+        Initial ``(y0, v0, p_P0, p_N0)``; default: mid-stroke at rest, p_P0 = 3 bar and
+        the balancing p_N0.
+    valve_model : AffineValveModel, optional
+        Affine model for the ideal plant (fitted from ``bench`` when omitted).
+
+    Attributes
+    ----------
+    x : list of float
+        Current state.
+    measured : tuple of float
+        Last measured ``(y, v, p_P, p_N)``.
+    """
+
+    def __init__(self, bench=None, effects=None, sensors=None, x0=None, valve_model=None):
+        self.bench = BenchParameters() if bench is None else bench
+        self.effects = RealisticEffects() if effects is None else effects
+        self.sensors = SensorParameters() if sensors is None else sensors
+        self.const = PlantConstants(self.bench, self.effects, valve_model, self.sensors.f_v)
+        if x0 is None:
+            p_P0 = 3e5
+            x0 = (0.0, 0.0, p_P0, equilibrium_p_N(p_P0, self.bench))
+        half = self.bench.l / 2
+        y0, v0, p_P0, p_N0 = (float(v) for v in x0)
+        check_range("y0", y0, -half, half, low_open=False)
+        check_range("v0", v0)
+        check_range("p_P0", p_P0, 0.0)
+        check_range("p_N0", p_N0, 0.0)
+        self.x0 = (y0, v0, p_P0, p_N0)
+        self.chain = SensorChain(self.sensors, self.bench.l)
+        self.reset()
+
+    def reset(self):
+        """Return to the initial state and restart the noise sequence."""
+        y0, v0, p_P0, p_N0 = self.x0
+        self.x = [y0, v0, p_P0, p_N0, 0.0, 0.0, 0.0, v0]
+        self.time = 0.0
+        self.chain.reset()
+        self.measured = self.chain.measure(self.x)
+
+    def step(self, u_P, u_N, dt):
+        """Advance by ``dt`` [s] with held voltages [V], then sample the sensors."""
+        self.x = integrate(self.x, u_P, u_N, dt, self.const)
+        self.time += dt
+        self.measured = self.chain.measure(self.x)
+        return self.x
+
+    @property
+    def acceleration(self):
+        """Acceleration of the current state [m/s2]."""
+        return rhs(self.x, self.x[5], self.x[6], self.const)[1]
+
+    def get_state(self):
+        """Complete internal state as JSON-serialisable plain data."""
+        return {
+            "x": [float(v) for v in self.x],
+            "time": float(self.time),
+            "measured": [float(v) for v in self.measured],
+            "rng": self.chain.get_state(),
+        }
+
+    def set_state(self, state):
+        """Restore a state returned by :meth:`get_state`."""
+        self.x = [float(v) for v in state["x"]]
+        self.time = float(state["time"])
+        self.measured = tuple(float(v) for v in state["measured"])
+        self.chain.set_state(state["rng"])

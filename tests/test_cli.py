@@ -1,0 +1,56 @@
+import pytest
+
+from pneumo_fmu.cli import main
+from pneumo_fmu.results import read_csv
+from pneumo_fmu.simulation import RESULT_FIELDS
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["simulate", "--law", "pid"], "invalid choice: 'pid'"),
+        (["simulate", "--plant", "perfect"], "invalid choice: 'perfect'"),
+        (["simulate", "--step", "-0.001"], r"parameter Ts = -0.001 is outside .*\(0, 0.1\]"),
+        (["simulate", "--stop-time", "nan"], "parameter stop_time = nan"),
+        (["simulate", "--plant-param", "M=-3"], r"parameter M = -3.0 .*\(0, inf\)"),
+        (["simulate", "--plant-param", "k=2"], r"parameter k = 2.0 .*\[1, 1.4\]"),
+        (["simulate", "--gain", "lambda_M=1"], "must exceed lambda_m"),
+        (["simulate", "--gain", "speed=1"], "unknown parameter 'speed'"),
+        (["simulate", "--gain", "lambda_"], "expected NAME=VALUE"),
+        (["fly"], "invalid choice: 'fly'"),
+    ],
+)
+def test_bad_input_is_one_line_and_non_zero(capsys, args, match):
+    status = main(args)
+    err = capsys.readouterr().err
+    assert status != 0
+    assert err.count("\n") == 1 and err.startswith("pneumo-fmu: error: ")
+    assert "Traceback" not in err
+    import re
+
+    assert re.search(match, err), err
+
+
+def test_csv_and_plots(tmp_path, capsys):
+    out = tmp_path / "run" / "results.csv"
+    figs = tmp_path / "figs"
+    status = main(["simulate", "--engine", "reference", "--stop-time", "0.2",
+                   "--out", str(out), "--plot", str(figs)])
+    assert status == 0
+    text = capsys.readouterr().out
+    assert "max_pos_error_mm" in text and "results written" in text
+    data = read_csv(out)
+    assert data.dtype.names == RESULT_FIELDS
+    assert data.size == 201
+    assert out.read_text().splitlines()[0].startswith('"time","y"')
+    for name in ("position.png", "errors.png", "phase.png", "controls.png"):
+        assert (figs / name).stat().st_size > 1000
+    assert not list(out.parent.glob("*.part"))
+
+
+def test_unwritable_output_is_a_clear_error(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    status = main(["simulate", "--stop-time", "0.01", "--out", str(blocker / "r.csv")])
+    err = capsys.readouterr().err
+    assert status != 0 and err.startswith("pneumo-fmu: error: ") and err.count("\n") == 1

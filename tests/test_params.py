@@ -1,0 +1,91 @@
+import dataclasses
+import math
+
+import pytest
+
+from pneumo_fmu.params import (
+    BenchParameters,
+    ControllerGains,
+    RealisticEffects,
+    SensorParameters,
+    effects_for,
+)
+
+
+def test_defaults_are_the_design_bench():
+    b = BenchParameters()
+    assert b.M == 17.0
+    assert b.l == 0.5
+    assert b.S_P == pytest.approx(math.pi * 0.025**2)
+    assert b.S_N == pytest.approx(math.pi * (0.025**2 - 0.010**2))
+    assert b.F_ext == pytest.approx(1.013e5 * (b.S_P - b.S_N))
+    assert b.V_P0 == pytest.approx(5e-5 + b.S_P * 0.25)
+
+
+def test_parameters_are_immutable():
+    b = BenchParameters()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        b.M = 3.0
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "allowed"),
+    [
+        ("M", 0.0, r"\(0, inf\)"),
+        ("M", -17.0, r"\(0, inf\)"),
+        ("l", 0.0, r"\(0, inf\)"),
+        ("S_P", -1e-3, r"\(0, inf\)"),
+        ("S_N", 0.0, r"\(0, inf\)"),
+        ("V_DP", 0.0, r"\(0, inf\)"),
+        ("V_DN", -1e-5, r"\(0, inf\)"),
+        ("k", 0.99, r"\[1, 1.4\]"),
+        ("k", 1.41, r"\[1, 1.4\]"),
+        ("p_s", 1.0e5, r"\(101300, inf\)"),
+        ("M", math.nan, "range"),
+        ("T", math.inf, "range"),
+        ("b", -1.0, r"\[0, inf\)"),
+    ],
+)
+def test_bad_bench_value_names_parameter_value_and_range(name, value, allowed):
+    with pytest.raises(ValueError, match=rf"parameter {name} = {value!r} .*{allowed}"):
+        BenchParameters(**{name: value})
+
+
+def test_supply_must_exceed_atmosphere():
+    with pytest.raises(ValueError, match=r"parameter p_s = 100000.0 is outside .*\(110000, inf\)"):
+        BenchParameters(p_atm=1.1e5, p_s=1.0e5)
+
+
+def test_replace_revalidates_and_rejects_unknown_names():
+    assert BenchParameters().replace(M=25.0).M == 25.0
+    with pytest.raises(ValueError, match="parameter M = -1"):
+        BenchParameters().replace(M=-1.0)
+    with pytest.raises(ValueError, match="unknown parameter 'mass'"):
+        BenchParameters().replace(mass=3.0)
+
+
+@pytest.mark.parametrize(
+    ("cls", "kwargs", "match"),
+    [
+        (RealisticEffects, {"tau_spool": -1e-3}, "tau_spool"),
+        (RealisticEffects, {"valve": "magic"}, "valve model 'magic'"),
+        (SensorParameters, {"sigma_p": math.nan}, "sigma_p"),
+        (SensorParameters, {"adc_bits": 40}, "adc_bits"),
+        (ControllerGains, {"lambda_": 0.0}, "lambda_"),
+        (ControllerGains, {"lambda_m": 200.0, "lambda_M": 100.0}, "must exceed lambda_m"),
+    ],
+)
+def test_other_parameter_sets_validate(cls, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        cls(**kwargs)
+
+
+def test_fidelities():
+    ideal, ideal_sensors = effects_for("ideal")
+    assert ideal.valve == "affine" and ideal.F_c == 0 and ideal.tau_spool == 0
+    assert ideal_sensors.noiseless
+    real, real_sensors = effects_for("realistic")
+    assert real.valve == "iso6358" and real.F_c == 30.0 and real.b_factor == 2.0
+    assert real.tau_spool == 2e-3 and real_sensors.f_v == 150.0
+    with pytest.raises(ValueError, match="plant fidelity 'exact'"):
+        effects_for("exact")
