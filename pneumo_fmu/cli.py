@@ -1,4 +1,4 @@
-"""Command-line interface: ``pneumo-fmu simulate`` (more sub-commands in later versions).
+"""Command-line interface: ``pneumo-fmu build | simulate | validate``.
 
 Every error a user can cause (a bad option, a parameter out of range, an unwritable file)
 ends with a one-line message on stderr and a non-zero exit status, never a traceback.
@@ -46,9 +46,20 @@ def build_parser():
     parser = _Parser(prog=PROG, description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
+    build = sub.add_parser("build", help="build the three FMUs")
+    build.add_argument("--out", default="dist", metavar="DIR",
+                       help="output folder (default: dist)")
+    build.set_defaults(func=_cmd_build)
+
     sim = sub.add_parser("simulate", help="run the closed loop and print its metrics")
-    sim.add_argument("--engine", choices=("reference",), default="reference",
-                     help="simulation engine (default: reference, the monolithic library loop)")
+    sim.add_argument("--engine", choices=("fmu", "reference"), default="fmu",
+                     help="fmu: co-simulate the three FMUs with the fmpy master (default); "
+                     "reference: the monolithic library loop")
+    sim.add_argument("--coupling", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
+                     help="master algorithm of the fmu engine (default: gauss-seidel)")
+    sim.add_argument("--fmu-dir", default="dist", metavar="DIR",
+                     help="folder of the FMUs, built there when missing or out of date "
+                     "(default: dist)")
     sim.add_argument("--law", choices=tuple(LAWS), default="twisting",
                      help="position law: twisting (34) or prescribed convergence (35)-(36)")
     sim.add_argument("--scenario", choices=SCENARIOS, default="tracking")
@@ -69,6 +80,15 @@ def build_parser():
     sim.add_argument("--plot", default=None, metavar="DIR", help="draw the figures into DIR")
     sim.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     sim.set_defaults(func=_cmd_simulate)
+
+    val = sub.add_parser("validate", help="check the FMUs and their results against the "
+                         "committed reference results; exit status = number of problems")
+    val.add_argument("--fmu-dir", default="dist", metavar="DIR",
+                     help="folder of the FMUs (default: dist, built when missing)")
+    val.add_argument("--reference-dir", default=None, metavar="DIR",
+                     help="folder of the reference results (default: tests/reference of the "
+                     "source tree)")
+    val.set_defaults(func=_cmd_validate)
     return parser
 
 
@@ -102,11 +122,34 @@ def _format_metrics(metrics):
     return "\n".join(lines)
 
 
-def _cmd_simulate(args):
-    from .simulation import simulate_reference
+def _cmd_build(args):
+    from .build import build_all
 
+    for path in build_all(args.out).values():
+        print(f"built {path}")
+    return 0
+
+
+def _ensure_fmus(fmu_dir):
+    from .build import build_all, needs_build
+
+    todo = needs_build(fmu_dir)
+    if todo:
+        print(f"building {', '.join(todo)} into {fmu_dir}/", file=sys.stderr)
+        build_all(fmu_dir, only_if_needed=True)
+
+
+def _cmd_simulate(args):
     config = _config_from_args(args)
-    result = simulate_reference(config)
+    if args.engine == "reference":
+        from .simulation import simulate_reference
+
+        result = simulate_reference(config)
+    else:
+        from .master import co_simulate
+
+        _ensure_fmus(args.fmu_dir)
+        result = co_simulate(config, args.fmu_dir, args.coupling)
     metrics = result.metrics
     if args.out:
         from .results import write_csv
@@ -121,8 +164,9 @@ def _cmd_simulate(args):
                  for k, v in metrics.items()}
         print(json.dumps(clean))
     else:
+        engine = args.engine if args.engine == "reference" else f"fmu ({args.coupling})"
         print(
-            f"{PROG} simulate: engine {args.engine}, law {config.law}, scenario "
+            f"{PROG} simulate: engine {engine}, law {config.law}, scenario "
             f"{config.scenario}, plant {config.plant}, {config.duration:g} s at "
             f"Ts = {config.Ts * 1e3:g} ms (wall time {result.wall_time:.2f} s)"
         )
@@ -132,6 +176,20 @@ def _cmd_simulate(args):
         if args.plot:
             print(f"  figures written to {args.plot}/")
     return 0
+
+
+def _cmd_validate(args):
+    from pathlib import Path
+
+    from .validation import validate_all
+
+    if not any(Path(args.fmu_dir).glob("*.fmu")):
+        _ensure_fmus(args.fmu_dir)
+    problems = validate_all(args.fmu_dir, args.reference_dir, echo=print)
+    print(f"{len(problems)} problem(s)")
+    for p in problems:
+        print(f"  {p}")
+    return min(len(problems), 255)
 
 
 def main(argv=None):
@@ -148,7 +206,7 @@ def main(argv=None):
     except UsageError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
-    except (ValueError, OSError) as exc:
+    except (ValueError, OSError, RuntimeError) as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -51,6 +51,29 @@ def test_csv_and_plots(tmp_path, capsys):
 def test_unwritable_output_is_a_clear_error(tmp_path, capsys):
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    status = main(["simulate", "--stop-time", "0.01", "--out", str(blocker / "r.csv")])
+    status = main(["simulate", "--engine", "reference", "--stop-time", "0.01",
+                   "--out", str(blocker / "r.csv")])
     err = capsys.readouterr().err
-    assert status != 0 and err.startswith("pneumo-fmu: error: ") and err.count("\n") == 1
+    assert status != 0 and err.count("\n") == 1
+    assert err.startswith(f"pneumo-fmu: error: cannot write {blocker / 'r.csv'}")
+
+
+def test_fmu_engine_through_the_cli(fmu_dir, tmp_path, capsys):
+    out = tmp_path / "fmu.csv"
+    assert main(["simulate", "--fmu-dir", str(fmu_dir), "--stop-time", "0.3", "--coupling",
+                 "jacobi", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "engine fmu (jacobi)" in text
+    assert read_csv(out).size == 301
+
+
+def test_fmu_engine_builds_missing_fmus(tmp_path, capsys):
+    target = tmp_path / "fresh"
+    assert main(["simulate", "--fmu-dir", str(target), "--stop-time", "0.02", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert "building PneumaticPlant, SlidingModeController, ReferenceTrajectory" in captured.err
+    assert sorted(p.name for p in target.glob("*.fmu")) == [
+        "PneumaticPlant.fmu", "ReferenceTrajectory.fmu", "SlidingModeController.fmu"]
+    # up to date now: a second run builds nothing
+    assert main(["simulate", "--fmu-dir", str(target), "--stop-time", "0.02", "--json"]) == 0
+    assert "building" not in capsys.readouterr().err

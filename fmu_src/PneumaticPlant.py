@@ -1,0 +1,35 @@
+"""PneumaticPlant: the electropneumatic cylinder, model (1), with its sensing chain.
+
+Inputs u_P, u_N [V]; outputs the true states, the measured signals and the air drawn.
+"""
+
+from pneumo_fmu.fmu_support import TableSlave
+from pneumo_fmu.interface import PLANT_VARIABLES, build_plant
+
+
+class PneumaticPlant(TableSlave):
+    author = "pneumo-fmu developers"
+    description = (
+        "Pneumatic cylinder driven by two three-way servodistributors (Smaoui, Brun, "
+        "Thomasset, model 1), ISO 6358 or affine valve flow, end stops, sensing chain"
+    )
+    VARIABLES = PLANT_VARIABLES
+
+    def build(self, params):
+        return build_plant(params)
+
+    def step(self, current_time, step_size):
+        self.core.step(self.u_P, self.u_N, step_size)
+
+    def update_outputs(self, time):
+        plant = self.core
+        x = plant.x
+        self.y, self.v, self.p_P, self.p_N, self.m_air = x[0], x[1], x[2], x[3], x[4]
+        self.a = plant.acceleration
+        self.y_meas, self.v_meas, self.p_P_meas, self.p_N_meas = plant.measured
+
+    def core_state(self):
+        return self.core.get_state()
+
+    def restore_core(self, state):
+        self.core.set_state(state)

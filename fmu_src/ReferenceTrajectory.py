@@ -1,0 +1,23 @@
+"""ReferenceTrajectory: C3 position and C1 pressure references with their derivatives.
+
+Continuous-time: after doStep(t, h) the outputs are the values at t + h.
+"""
+
+from pneumo_fmu.fmu_support import TableSlave
+from pneumo_fmu.interface import TRAJECTORY_VARIABLES, build_trajectory
+from pneumo_fmu.reference import reference
+
+
+class ReferenceTrajectory(TableSlave):
+    author = "pneumo-fmu developers"
+    description = "Reference trajectories of the paper's scenarios (tracking, convergence)"
+    VARIABLES = TRAJECTORY_VARIABLES
+
+    def build(self, params):
+        return build_trajectory(params)
+
+    def step(self, current_time, step_size):
+        pass  # a function of time only: the outputs are evaluated at the end of the step
+
+    def update_outputs(self, time):
+        self.y_d, self.v_d, self.a_d, self.j_d, self.p_Pd, self.dp_Pd = reference(time, self.core)

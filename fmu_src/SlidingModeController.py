@@ -1,0 +1,36 @@
+"""SlidingModeController: static decoupling feedback and sliding-mode laws (33)-(36).
+
+A sampled controller: doStep(t_k, h) samples the inputs set before the call; the outputs
+after the call are u_k, to be held over [t_k, t_k + h).
+"""
+
+from pneumo_fmu.fmu_support import TableSlave
+from pneumo_fmu.interface import CONTROLLER_VARIABLES, DEFAULT_EXPERIMENTS, build_controller
+
+
+class SlidingModeController(TableSlave):
+    author = "pneumo-fmu developers"
+    description = (
+        "Position and pressure sliding-mode controller of an electropneumatic actuator: "
+        "first-order pressure law, twisting or prescribed convergence position law"
+    )
+    VARIABLES = CONTROLLER_VARIABLES
+
+    def build(self, params):
+        return build_controller(params, DEFAULT_EXPERIMENTS["SlidingModeController"]["stepSize"])
+
+    def step(self, current_time, step_size):
+        self.core.step(
+            (self.y, self.v, self.p_P, self.p_N),
+            (self.y_d, self.v_d, self.a_d, self.j_d, self.p_Pd, self.dp_Pd),
+            step_size,
+        )
+
+    def update_outputs(self, time):
+        self.u_P, self.u_N, self.s1, self.s1_dot, self.s2, self.a_est = self.core.outputs
+
+    def core_state(self):
+        return self.core.get_state()
+
+    def restore_core(self, state):
+        self.core.set_state(state)

@@ -1,0 +1,385 @@
+"""The FMUs' interface contract: one variable table per FMU, and the wiring between them.
+
+Variable names are public (DESIGN.md, "Interface contract"): tools and scripts address them.
+Each table row gives name, causality, variability, unit, description, start, min and max;
+the pythonfmu registration (``fmu_support.register_table``), the modelDescription
+post-processing (``build``) and the master's parameter mapping all derive from these
+tables, so a variable is declared in exactly one place.
+
+Start values of parameters come from the library's dataclass defaults.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Any
+
+from .control import ACCEL_ESTIMATORS, LAWS
+from .params import BenchParameters, ControllerGains, RealisticEffects, SensorParameters
+from .plant import equilibrium_p_N
+from .reference import SCENARIOS, TrajectoryParameters
+
+__all__ = [
+    "Var",
+    "PLANT_VARIABLES",
+    "CONTROLLER_VARIABLES",
+    "TRAJECTORY_VARIABLES",
+    "TABLES",
+    "CONNECTIONS",
+    "DEFAULT_EXPERIMENTS",
+    "FMU_NAMES",
+    "VALVE_MODELS",
+    "start_values",
+]
+
+#: Codes of the ``valve_model`` parameter of the plant.
+VALVE_MODELS = {"iso6358": 1, "affine": 2}
+#: Codes of the ``scenario`` parameter of the trajectory generator.
+SCENARIO_CODES = {name: i + 1 for i, name in enumerate(SCENARIOS)}
+#: Codes of the ``accel`` parameter of the controller.
+ACCEL_CODES = {name: i + 1 for i, name in enumerate(ACCEL_ESTIMATORS)}
+
+FMU_NAMES = ("PneumaticPlant", "SlidingModeController", "ReferenceTrajectory")
+
+
+@dataclass(frozen=True)
+class Var:
+    """One FMI variable.
+
+    Parameters
+    ----------
+    name : str
+        FMI name (public).
+    causality : {"parameter", "input", "output"}
+    variability : {"fixed", "tunable", "continuous", "discrete"}
+    unit : str
+        SI unit ("1" for dimensionless Reals, "" for Integers).
+    description : str
+        Text without the unit; the unit is appended in brackets.
+    start : float or int, optional
+        Start value (parameters, inputs and exact outputs).
+    min, max : float, optional
+        Physical range written into the modelDescription.
+    type : {"Real", "Integer"}
+    initial : str, optional
+        FMI ``initial`` attribute (None: ``exact`` for parameters, none for inputs,
+        ``calculated`` for outputs, which the FMU computes during initialisation; their
+        ``start`` is then only the value before initialisation).
+    field : str, optional
+        Name of the library field a parameter maps to (default: the FMI name).
+    """
+
+    name: str
+    causality: str
+    variability: str
+    unit: str
+    description: str
+    start: Any = None
+    min: float | None = None
+    max: float | None = None
+    type: str = "Real"
+    initial: str | None = None
+    field: str | None = None
+
+    @property
+    def full_description(self):
+        """Description with the unit in brackets."""
+        unit = self.unit or "-"
+        return f"{self.description} [{unit}]"
+
+    @property
+    def effective_initial(self):
+        """The ``initial`` attribute written into the modelDescription (None for inputs)."""
+        if self.initial:
+            return self.initial
+        return {"parameter": "exact", "output": "calculated"}.get(self.causality)
+
+    @property
+    def library_field(self):
+        """The library dataclass field this parameter sets."""
+        return self.field or self.name
+
+
+def _defaults(cls):
+    return {f.name: f.default for f in fields(cls)}
+
+
+_BENCH = _defaults(BenchParameters)
+_EFFECTS = _defaults(RealisticEffects)
+_SENSORS = _defaults(SensorParameters)
+_GAINS = _defaults(ControllerGains)
+_TRAJ = _defaults(TrajectoryParameters)
+_INF = 1e300
+
+#: Bench parameters: (name, unit, description, min, max).
+_BENCH_ROWS = (
+    ("M", "kg", "Moving mass", 0.0, _INF),
+    ("l", "m", "Stroke; end stops at +/- l/2", 0.0, _INF),
+    ("S_P", "m2", "Piston area of chamber P", 0.0, _INF),
+    ("S_N", "m2", "Piston area of chamber N (rod side)", 0.0, _INF),
+    ("V_DP", "m3", "Dead volume of chamber P, piping included", 0.0, _INF),
+    ("V_DN", "m3", "Dead volume of chamber N, piping included", 0.0, _INF),
+    ("b", "N.s/m", "Viscous friction coefficient", 0.0, _INF),
+    ("k", "1", "Polytropic constant", 1.0, 1.4),
+    ("r", "J/(kg.K)", "Gas constant of air", 0.0, _INF),
+    ("T", "K", "Supply and chamber temperature", 0.0, _INF),
+    ("p_s", "Pa", "Supply pressure (absolute), above p_atm", 0.0, _INF),
+    ("p_atm", "Pa", "Atmospheric pressure (absolute)", 0.0, _INF),
+    ("C_max", "m3/(s.Pa)", "ISO 6358 sonic conductance of a fully open valve path", 0.0, _INF),
+    ("b_cr", "1", "ISO 6358 critical pressure ratio", 0.0, 1.0),
+    ("leak", "1", "Null leakage conductance as a fraction of C_max", 0.0, 1.0),
+    ("u_max", "V", "Valve input saturation", 0.0, _INF),
+)
+
+
+def _bench_params(prefix="", what="", variability="fixed"):
+    return [
+        Var(prefix + name, "parameter", variability, unit, what + desc, _BENCH[name], lo, hi,
+            field=prefix + name)
+        for name, unit, desc, lo, hi in _BENCH_ROWS
+    ]
+
+
+_y_lim = 1.0  # [m] a generous physical range for positions
+_p_lim = 1e7  # [Pa]
+
+PLANT_VARIABLES = (
+    *_bench_params(),
+    Var("valve_model", "parameter", "fixed", "", "Flow model: 1 = ISO 6358 valve (realistic), "
+        "2 = fitted affine model (2) of the controller (ideal)", VALVE_MODELS[_EFFECTS["valve"]],
+        1, 2, type="Integer", field="valve"),
+    Var("tau_spool", "parameter", "fixed", "s", "Spool time constant (0: no lag)",
+        _EFFECTS["tau_spool"], 0.0, 1.0),
+    Var("F_c", "parameter", "fixed", "N", "Coulomb friction force", _EFFECTS["F_c"], 0.0, 1e5),
+    Var("v_c", "parameter", "fixed", "m/s", "Velocity scale of the regularised Coulomb friction",
+        _EFFECTS["v_c"], 0.0, 10.0),
+    Var("b_factor", "parameter", "fixed", "1", "Viscous friction as a multiple of b",
+        _EFFECTS["b_factor"], 0.0, 1e3),
+    Var("sigma_y", "parameter", "fixed", "m", "Position sensor noise (standard deviation)",
+        _SENSORS["sigma_y"], 0.0, 1.0),
+    Var("sigma_v", "parameter", "fixed", "m/s", "Velocity measurement noise", _SENSORS["sigma_v"],
+        0.0, 10.0),
+    Var("sigma_p", "parameter", "fixed", "Pa", "Pressure sensor noise", _SENSORS["sigma_p"],
+        0.0, 1e6),
+    Var("f_v", "parameter", "fixed", "Hz", "Cut-off of the velocity low-pass (0: true velocity)",
+        _SENSORS["f_v"], 0.0, 1e6),
+    Var("adc_bits", "parameter", "fixed", "", "Converter resolution in bits (0: none)",
+        _SENSORS["adc_bits"], 0, 32, type="Integer"),
+    Var("p_range", "parameter", "fixed", "Pa", "Span of the pressure converters, from 0",
+        _SENSORS["p_range"], 0.0, _p_lim),
+    Var("seed", "parameter", "fixed", "", "Seed of the sensor noise", _SENSORS["seed"], 0,
+        2**31 - 1, type="Integer"),
+    Var("y0", "parameter", "fixed", "m", "Initial position", -0.125, -_y_lim, _y_lim),
+    Var("v0", "parameter", "fixed", "m/s", "Initial velocity", 0.0, -100.0, 100.0),
+    Var("p_P0", "parameter", "fixed", "Pa", "Initial pressure of chamber P", 3e5, 0.0, _p_lim),
+    Var("p_N0", "parameter", "fixed", "Pa", "Initial pressure of chamber N",
+        equilibrium_p_N(3e5, BenchParameters()), 0.0, _p_lim),
+    Var("u_P", "input", "continuous", "V", "Voltage of servodistributor P, saturated to "
+        "+/- u_max", 0.0),
+    Var("u_N", "input", "continuous", "V", "Voltage of servodistributor N, saturated to "
+        "+/- u_max", 0.0),
+    Var("y", "output", "continuous", "m", "Piston position (0 at mid-stroke)", -0.125,
+        -_y_lim, _y_lim),
+    Var("v", "output", "continuous", "m/s", "Piston velocity", 0.0),
+    Var("a", "output", "continuous", "m/s2", "Piston acceleration", 0.0),
+    Var("p_P", "output", "continuous", "Pa", "Pressure of chamber P (absolute)", 3e5, 0.0),
+    Var("p_N", "output", "continuous", "Pa", "Pressure of chamber N (absolute)", 3e5, 0.0),
+    Var("y_meas", "output", "continuous", "m", "Measured position (potentiometer, converter)",
+        -0.125),
+    Var("v_meas", "output", "continuous", "m/s", "Measured velocity (analog differentiation, "
+        "low-pass)", 0.0),
+    Var("p_P_meas", "output", "continuous", "Pa", "Measured pressure of chamber P", 3e5),
+    Var("p_N_meas", "output", "continuous", "Pa", "Measured pressure of chamber N", 3e5),
+    Var("m_air", "output", "continuous", "kg", "Air mass drawn from the supply since start",
+        0.0, 0.0),
+)
+
+_GAIN_ROWS = (
+    ("lambda", "lambda_", "1/s", "Slope of s1 = lambda (y - y_d) + (v - v_d), eq. 20"),
+    ("lambda_m", "lambda_m", "m/s3", "Twisting gain when s1 s1_dot <= 0, eq. 34"),
+    ("lambda_M", "lambda_M", "m/s3", "Twisting gain when s1 s1_dot > 0, eq. 34"),
+    ("alpha", "alpha", "m/s3", "Gain of the prescribed convergence law, eq. 35"),
+    ("k", "k", "m^(1/2)/s^(3/2)", "Coefficient of g(s1) = -k |s1|^(1/2) sgn(s1), eq. 36"),
+    ("C1", "C1", "Pa/s", "Bound on the pressure-loop perturbation, eq. 32"),
+    ("k1", "k1", "Pa/s", "Margin of the pressure law v2 = -(C1 + k1) sgn(s2), eq. 33"),
+    ("tau_a", "tau_a", "s", "Time constant of the filter on the differentiated velocity"),
+)
+
+CONTROLLER_VARIABLES = (
+    Var("law", "parameter", "fixed", "", "Position law: 1 = twisting (34), 2 = prescribed "
+        "convergence law (35)-(36)", 1, 1, 2, type="Integer"),
+    Var("accel", "parameter", "fixed", "", "Acceleration estimate: 1 = differentiate the "
+        "measured velocity, 2 = nominal model F/M", 1, 1, 2, type="Integer"),
+    *(Var(name, "parameter", "tunable", unit, desc, _GAINS[fld], 0.0, _INF, field=fld)
+      for name, fld, unit, desc in _GAIN_ROWS),
+    *_bench_params("nominal.", "Controller's nominal model: "),
+    Var("y", "input", "continuous", "m", "Measured position", -0.125),
+    Var("v", "input", "continuous", "m/s", "Measured velocity", 0.0),
+    Var("p_P", "input", "continuous", "Pa", "Measured pressure of chamber P", 3e5),
+    Var("p_N", "input", "continuous", "Pa", "Measured pressure of chamber N", 3e5),
+    Var("y_d", "input", "continuous", "m", "Desired position", -0.125),
+    Var("v_d", "input", "continuous", "m/s", "Desired velocity", 0.0),
+    Var("a_d", "input", "continuous", "m/s2", "Desired acceleration", 0.0),
+    Var("j_d", "input", "continuous", "m/s3", "Desired jerk", 0.0),
+    Var("p_Pd", "input", "continuous", "Pa", "Desired pressure of chamber P", 3e5),
+    Var("dp_Pd", "input", "continuous", "Pa/s", "Time derivative of p_Pd", 0.0),
+    Var("u_P", "output", "discrete", "V", "Voltage of servodistributor P, held over the "
+        "sample", 0.0),
+    Var("u_N", "output", "discrete", "V", "Voltage of servodistributor N, held over the "
+        "sample", 0.0),
+    Var("s1", "output", "discrete", "m/s", "Position sliding variable, eq. 20", 0.0),
+    Var("s1_dot", "output", "discrete", "m/s2", "Estimated time derivative of s1", 0.0),
+    Var("s2", "output", "discrete", "Pa", "Pressure sliding variable p_P - p_Pd, eq. 20", 0.0),
+    Var("a_est", "output", "discrete", "m/s2", "Estimated acceleration", 0.0),
+)
+
+TRAJECTORY_VARIABLES = (
+    Var("scenario", "parameter", "fixed", "", "1 = tracking (moves and dwells), "
+        "2 = convergence (held at y_lo)", 1, 1, 2, type="Integer"),
+    Var("y_lo", "parameter", "fixed", "m", "Low position", _TRAJ["y_lo"], -_y_lim, _y_lim),
+    Var("y_hi", "parameter", "fixed", "m", "High position", _TRAJ["y_hi"], -_y_lim, _y_lim),
+    Var("t_move", "parameter", "fixed", "s", "Duration of a move (C3 polynomial)",
+        _TRAJ["t_move"], 0.0, 1e6),
+    Var("t_dwell_lo", "parameter", "fixed", "s", "Dwell at y_lo", _TRAJ["t_dwell_lo"], 0.0, 1e6),
+    Var("t_dwell_hi", "parameter", "fixed", "s", "Dwell at y_hi", _TRAJ["t_dwell_hi"], 0.0, 1e6),
+    Var("p_lo", "parameter", "fixed", "Pa", "Pressure level at y_lo", _TRAJ["p_lo"], 0.0, _p_lim),
+    Var("p_hi", "parameter", "fixed", "Pa", "Pressure level at y_hi", _TRAJ["p_hi"], 0.0, _p_lim),
+    Var("y_d", "output", "continuous", "m", "Desired position", _TRAJ["y_lo"]),
+    Var("v_d", "output", "continuous", "m/s", "Desired velocity", 0.0),
+    Var("a_d", "output", "continuous", "m/s2", "Desired acceleration", 0.0),
+    Var("j_d", "output", "continuous", "m/s3", "Desired jerk", 0.0),
+    Var("p_Pd", "output", "continuous", "Pa", "Desired pressure of chamber P", _TRAJ["p_lo"]),
+    Var("dp_Pd", "output", "continuous", "Pa/s", "Time derivative of p_Pd", 0.0),
+)
+
+TABLES = {
+    "PneumaticPlant": PLANT_VARIABLES,
+    "SlidingModeController": CONTROLLER_VARIABLES,
+    "ReferenceTrajectory": TRAJECTORY_VARIABLES,
+}
+
+#: Wiring of DESIGN's coupling: (from FMU, output) -> (to FMU, input).
+CONNECTIONS = (
+    (("PneumaticPlant", "y_meas"), ("SlidingModeController", "y")),
+    (("PneumaticPlant", "v_meas"), ("SlidingModeController", "v")),
+    (("PneumaticPlant", "p_P_meas"), ("SlidingModeController", "p_P")),
+    (("PneumaticPlant", "p_N_meas"), ("SlidingModeController", "p_N")),
+    *((("ReferenceTrajectory", n), ("SlidingModeController", n))
+      for n in ("y_d", "v_d", "a_d", "j_d", "p_Pd", "dp_Pd")),
+    (("SlidingModeController", "u_P"), ("PneumaticPlant", "u_P")),
+    (("SlidingModeController", "u_N"), ("PneumaticPlant", "u_N")),
+)
+
+#: Default experiment of each FMU used alone.
+DEFAULT_EXPERIMENTS = {
+    "PneumaticPlant": {"startTime": 0.0, "stopTime": 1.0, "stepSize": 1e-3},
+    "SlidingModeController": {"startTime": 0.0, "stopTime": 1.0, "stepSize": 1e-3},
+    "ReferenceTrajectory": {"startTime": 0.0, "stopTime": 8.0, "stepSize": 1e-3},
+}
+
+
+def _params_of(table, sources, prefix=""):
+    """{FMI name: value} for the parameters of ``table`` found in ``sources`` (dicts)."""
+    out = {}
+    for var in table:
+        if var.causality != "parameter" or not var.name.startswith(prefix):
+            continue
+        for src in sources:
+            if var.library_field in src:
+                out[var.name] = src[var.library_field]
+                break
+    return out
+
+
+def start_values(config):
+    """FMU parameter values that reproduce a :class:`SimulationConfig`.
+
+    Parameters
+    ----------
+    config : pneumo_fmu.simulation.SimulationConfig
+
+    Returns
+    -------
+    dict
+        ``{fmu name: {variable name: value}}`` for the three FMUs.
+    """
+    effects, sensors = config.plant_effects()
+    eff = effects.as_dict()
+    eff["valve"] = VALVE_MODELS[effects.valve]
+    y0, v0, p_P0, p_N0 = config.initial_state()
+    plant = _params_of(PLANT_VARIABLES, [config.bench.as_dict(), eff, sensors.as_dict()])
+    plant.update(y0=y0, v0=v0, p_P0=p_P0, p_N0=p_N0)
+    nominal = {"nominal." + k: v for k, v in config.nominal.as_dict().items()}
+    ctrl = _params_of(CONTROLLER_VARIABLES, [config.gains.as_dict()])
+    ctrl.update(nominal, law=LAWS[config.law], accel=ACCEL_CODES[config.accel])
+    tp = config.trajectory_params().as_dict()
+    tp["scenario"] = SCENARIO_CODES[tp["scenario"]]
+    traj = _params_of(TRAJECTORY_VARIABLES, [tp])
+    return {"PneumaticPlant": plant, "SlidingModeController": ctrl, "ReferenceTrajectory": traj}
+
+
+_BENCH_FIELDS = tuple(f.name for f in fields(BenchParameters))
+_VALVE_BY_CODE = {code: name for name, code in VALVE_MODELS.items()}
+_SCENARIO_BY_CODE = {code: name for name, code in SCENARIO_CODES.items()}
+_LAW_BY_CODE = {code: name for name, code in LAWS.items()}
+_ACCEL_BY_CODE = {code: name for name, code in ACCEL_CODES.items()}
+
+
+def _pick(params, cls):
+    return cls(**{f.name: params[f.name] for f in fields(cls) if f.name in params})
+
+
+def _code(table, value, name):
+    try:
+        return table[int(value)]
+    except (KeyError, ValueError):
+        allowed = ", ".join(f"{k} ({v})" for k, v in table.items())
+        raise ValueError(f"parameter {name} = {value!r} is not one of {allowed}") from None
+
+
+def build_plant(params):
+    """A :class:`pneumo_fmu.plant.Plant` from the PneumaticPlant parameters.
+
+    Parameters
+    ----------
+    params : dict
+        ``{library field: value}`` (see :data:`PLANT_VARIABLES`).
+    """
+    from .plant import Plant
+
+    bench = _pick(params, BenchParameters)
+    effects = _pick({**params, "valve": _code(_VALVE_BY_CODE, params["valve"], "valve_model")},
+                    RealisticEffects)
+    sensors = _pick(params, SensorParameters)
+    x0 = (params["y0"], params["v0"], params["p_P0"], params["p_N0"])
+    return Plant(bench, effects, sensors, x0)
+
+
+def build_controller(params, Ts):
+    """A :class:`pneumo_fmu.control.SlidingModeController` from its FMU's parameters.
+
+    Parameters
+    ----------
+    params : dict
+        ``{library field: value}`` of SlidingModeController (nominal bench under ``nominal.``).
+    Ts : float
+        Nominal sampling period [s] (the differentiator uses each actual step).
+    """
+    from .control import ControllerModel, SlidingModeController
+
+    nominal = BenchParameters(**{f: params["nominal." + f] for f in _BENCH_FIELDS})
+    return SlidingModeController(
+        law=_code(_LAW_BY_CODE, params["law"], "law"),
+        gains=_pick(params, ControllerGains),
+        model=ControllerModel(nominal),
+        Ts=Ts,
+        accel=_code(_ACCEL_BY_CODE, params["accel"], "accel"),
+    )
+
+
+def build_trajectory(params):
+    """:class:`TrajectoryParameters` from the ReferenceTrajectory parameters."""
+    return _pick(
+        {**params, "scenario": _code(_SCENARIO_BY_CODE, params["scenario"], "scenario")},
+        TrajectoryParameters,
+    )

@@ -1,0 +1,169 @@
+"""Validation of built FMUs: fmpy's checks, and results against the committed references.
+
+The reference results are the paper's scenarios (both laws, tracking and convergence) on
+the realistic plant, co-simulated through the FMUs, decimated to 10 ms and stored as CSV in
+the FMI cross-check format under ``tests/reference/``. Regenerate them with
+``python tests/reference/regenerate.py`` (a change to them needs a reason in the commit
+message).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .control import LAWS
+from .interface import FMU_NAMES
+from .reference import SCENARIOS
+
+__all__ = [
+    "REFERENCE_RUNS",
+    "REFERENCE_COLUMNS",
+    "TOLERANCES",
+    "default_reference_dir",
+    "reference_file",
+    "reference_result",
+    "compare_with_reference",
+    "write_references",
+    "validate_all",
+]
+
+#: (law, scenario) of each reference run, realistic plant, default gains and seed.
+REFERENCE_RUNS = tuple((law, scenario) for law in LAWS for scenario in SCENARIOS)
+#: Recorded columns (after ``time``).
+REFERENCE_COLUMNS = ("y", "v", "p_P", "p_N", "m_air", "u_P", "u_N", "s1", "s2", "y_d", "p_Pd")
+#: Every DECIMATE-th sample is kept (10 ms at Ts = 1 ms).
+DECIMATE = 10
+#: Absolute tolerance band of the physical signals: 0.05 mm, 5 mm/s, 0.02 bar, 0.1 g,
+#: and the references exactly (they are functions of time only).
+TOLERANCES = {"y": 5e-5, "v": 5e-3, "p_P": 2e3, "p_N": 2e3, "m_air": 1e-4,
+              "y_d": 1e-12, "p_Pd": 1e-6}
+#: Signals that switch at the sampling rate, also compared by their RMS value [relative].
+CHATTERING = {"u_P": 0.1, "u_N": 0.1, "s1": 0.1, "s2": 0.1}
+
+
+def default_reference_dir():
+    """``tests/reference`` of the source tree (or of the current folder)."""
+    here = Path(__file__).resolve().parent.parent / "tests" / "reference"
+    return here if here.is_dir() else Path("tests") / "reference"
+
+
+def reference_file(ref_dir, law, scenario):
+    """Path of a reference result."""
+    return Path(ref_dir) / f"{law}_{scenario}_realistic.csv"
+
+
+def reference_result(fmu_dir, law, scenario):
+    """Co-simulate a reference run through the FMUs and decimate it."""
+    from .master import co_simulate
+    from .simulation import SimulationConfig
+
+    config = SimulationConfig(law=law, scenario=scenario, plant="realistic")
+    data = co_simulate(config, fmu_dir, record=REFERENCE_COLUMNS).data
+    return np.ascontiguousarray(data[::DECIMATE])
+
+
+def compare_with_reference(result, reference, label=""):
+    """Problems of a result against its reference (empty list: it matches).
+
+    Three checks:
+
+    - the FMI cross-check band of :func:`fmpy.util.validate_signal` (what
+      :func:`fmpy.util.validate_result` applies to every column) must find no outlier in any
+      column. ``validate_result`` resamples the reference on 1000 points, which misses
+      isolated extreme samples of a switching signal (u_N, s2: a result compared with itself
+      then has outliers), so the band is built here on a grid that contains every sample of
+      the reference;
+    - each signal of :data:`TOLERANCES` stays within its absolute band at every sample;
+    - the RMS value of each signal of :data:`CHATTERING` is within the given relative
+      tolerance of the reference's.
+    """
+    from fmpy.util import validate_signal
+
+    problems = []
+    if result.size != reference.size or not np.allclose(result["time"], reference["time"]):
+        return [f"{label}: time grid differs from the reference ({result.size} vs "
+                f"{reference.size} samples)"]
+    missing = [n for n in reference.dtype.names if n not in result.dtype.names]
+    if missing:
+        return [f"{label}: result lacks {', '.join(missing)}"]
+    t_ref = np.asarray(reference["time"], dtype=float)
+    for name in reference.dtype.names[1:]:
+        *_, outliers = validate_signal(
+            t=result["time"], y=result[name], t_ref=t_ref.copy(), y_ref=reference[name],
+            num=2 * (t_ref.size - 1) + 1,
+        )
+        if outliers.any():
+            problems.append(f"{label}: {int(outliers.sum())} sample(s) of {name} leave the "
+                            "cross-check band")
+    for name, tol in TOLERANCES.items():
+        if name in reference.dtype.names:
+            dev = float(np.max(np.abs(result[name] - reference[name])))
+            if not dev <= tol:
+                problems.append(f"{label}: {name} deviates by {dev:.3g} from the reference "
+                                f"(tolerance {tol:g})")
+    for name, tol in CHATTERING.items():
+        if name in reference.dtype.names:
+            rms, rms_ref = (float(np.sqrt(np.mean(d[name] ** 2))) for d in (result, reference))
+            if not abs(rms - rms_ref) <= tol * rms_ref:
+                problems.append(f"{label}: RMS of {name} is {rms:.4g}, reference {rms_ref:.4g} "
+                                f"(tolerance {100 * tol:g} %)")
+    return problems
+
+
+def write_references(fmu_dir, ref_dir):
+    """Regenerate every reference result; returns the files written."""
+    from .results import write_csv
+
+    written = []
+    for law, scenario in REFERENCE_RUNS:
+        path = reference_file(ref_dir, law, scenario)
+        write_csv(path, reference_result(fmu_dir, law, scenario))
+        written.append(path)
+    return written
+
+
+def validate_all(fmu_dir, ref_dir=None, echo=None):
+    """All problems of the FMUs in ``fmu_dir``: fmpy validation, then reference results.
+
+    Parameters
+    ----------
+    fmu_dir : str or Path
+    ref_dir : str or Path, optional
+        Default :func:`default_reference_dir`.
+    echo : callable, optional
+        Progress messages (e.g. ``print``).
+
+    Returns
+    -------
+    list of str
+    """
+    from fmpy.validation import validate_fmu
+
+    from .results import read_csv
+
+    echo = echo or (lambda *a: None)
+    ref_dir = default_reference_dir() if ref_dir is None else Path(ref_dir)
+    problems = []
+    for name in FMU_NAMES:
+        path = Path(fmu_dir) / f"{name}.fmu"
+        if not path.is_file():
+            problems.append(f"{path}: missing")
+            continue
+        found = validate_fmu(str(path))
+        echo(f"validate_fmu {path}: {len(found)} problem(s)")
+        problems += [f"{path}: {p}" for p in found]
+    if problems:
+        return problems
+    for law, scenario in REFERENCE_RUNS:
+        ref_path = reference_file(ref_dir, law, scenario)
+        label = f"{law}/{scenario}"
+        if not ref_path.is_file():
+            problems.append(f"{label}: reference result {ref_path} is missing")
+            continue
+        found = compare_with_reference(
+            reference_result(fmu_dir, law, scenario), read_csv(ref_path), label)
+        echo(f"{label} against {ref_path}: {len(found)} problem(s)")
+        problems += found
+    return problems
