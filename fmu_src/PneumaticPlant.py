@@ -19,6 +19,12 @@ class PneumaticPlant(TableSlave):
         return build_plant(params)
 
     def step(self, current_time, step_size):
+        u_max = self.core.bench.u_max
+        for name, value in (("u_P", self.u_P), ("u_N", self.u_N)):
+            if abs(value) > u_max:
+                self.warn_once(name, f"PneumaticPlant: input {name} = {value!r} V at t = "
+                               f"{current_time!r} s is outside +/- {u_max:g} V: saturated "
+                               "(reported once)")
         self.core.step(self.u_P, self.u_N, step_size)
 
     def update_outputs(self, time):

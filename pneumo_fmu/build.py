@@ -38,10 +38,12 @@ __all__ = [
 ]
 
 PACKAGE_DIR = Path(__file__).resolve().parent
-#: Host-side modules that no FMU needs: left out of the bundle.
-BUNDLE_EXCLUDE = frozenset(
-    {"cli.py", "plots.py", "master.py", "build.py", "results.py", "metrics.py", "simulation.py"}
-)
+#: The library modules an FMU needs (the host-side ones - CLI, master, plots... - are not
+#: bundled). A module missing here shows up as an ImportError in the FMU tests.
+BUNDLED_MODULES = frozenset({
+    "__init__.py", "params.py", "valve.py", "plant.py", "reference.py", "control.py",
+    "interface.py", "fmu_support.py",
+})
 MANIFEST = "resources/bundle_manifest.json"
 
 #: Capability flags, set deliberately (README, "Capability flags").
@@ -95,10 +97,8 @@ def fmu_sources():
 
 
 def _package_files():
-    for f in sorted(PACKAGE_DIR.rglob("*.py")):
-        if "__pycache__" in f.parts or f.name in BUNDLE_EXCLUDE:
-            continue
-        yield f
+    for name in sorted(BUNDLED_MODULES):
+        yield PACKAGE_DIR / name
 
 
 def content_hash(script):
@@ -303,10 +303,16 @@ def build_fmu(name, out_dir):
         fmu = Path(FmuBuilder.build_FMU(staged, dest=staging, project_files=[pkg, manifest]))
         with zipfile.ZipFile(fmu) as z:
             md = z.read("modelDescription.xml")
+        from lxml import etree
+
+        guid = etree.fromstring(md).get("guid")
+        info = json.loads(manifest.read_text())
+        info["guid"] = guid  # lets a master detect a modelDescription from another build
         _rewrite_zip(fmu, {
             "modelDescription.xml": patch_model_description(
                 md, TABLES[name], DEFAULT_EXPERIMENTS[name]
-            )
+            ),
+            MANIFEST: json.dumps(info).encode(),
         })
         target = out_dir / f"{name}.fmu"
         shutil.move(str(fmu), target)
@@ -331,12 +337,22 @@ def bundled_hash(fmu):
 
 
 def needs_build(out_dir):
-    """Names of the FMUs in ``out_dir`` that are missing or not built from these sources."""
+    """Names of the FMUs in ``out_dir`` that are missing or were built from other sources.
+
+    A file that is not an FMU built by this project (unreadable, corrupt, or without its
+    manifest) is never listed: it is not overwritten, and loading it gives a clear error.
+    """
     out_dir = Path(out_dir)
-    return [
-        name for name in FMU_NAMES
-        if bundled_hash(out_dir / f"{name}.fmu") != content_hash(fmu_sources() / f"{name}.py")
-    ]
+    todo = []
+    for name in FMU_NAMES:
+        path = out_dir / f"{name}.fmu"
+        if not path.exists():
+            todo.append(name)
+            continue
+        digest = bundled_hash(path)
+        if digest is not None and digest != content_hash(fmu_sources() / f"{name}.py"):
+            todo.append(name)
+    return todo
 
 
 def build_all(out_dir="dist", only_if_needed=False):

@@ -53,6 +53,11 @@ class TableSlave(Fmi2Slave):
         super().__init__(**kwargs)
         self.core = None
         self._params_key = None
+        #: warnings already given once (e.g. an input saturated), part of the FMU state
+        self.reported = set()
+        self._inputs = tuple(
+            (v.name, attribute_name(v.name)) for v in self.VARIABLES if v.causality == "input"
+        )
         for var in self.VARIABLES:
             self._register(var)
 
@@ -105,14 +110,39 @@ class TableSlave(Fmi2Slave):
         self.update_outputs(getattr(self, "start_time", 0.0))
 
     def _make_core(self):
-        self.core = self.build(self.parameters())
+        try:
+            self.core = self.build(self.parameters())
+        except ValueError as exc:
+            # name the FMI variable, not the library field (``lambda`` for ``lambda_``)
+            msg = str(exc)
+            for var in self.VARIABLES:
+                if var.causality == "parameter" and var.library_field != var.name:
+                    msg = msg.replace(f"parameter {var.library_field} =", f"parameter {var.name} =")
+            raise ValueError(f"{type(self).__name__}: {msg}") from None
         self._params_key = self._parameter_key()
 
+    def warn_once(self, key, message):
+        """Log a warning the first time ``key`` is seen."""
+        if key not in self.reported:
+            self.reported.add(key)
+            self.log(message, Fmi2Status.warning)
+
     def do_step(self, current_time, step_size):
+        # pythonfmu 0.7.0 turns any exception into fmi2Fatal and destroys the instance; the
+        # only recoverable failure it can return is fmi2Discard (do_step returning False).
+        # A refused step leaves every state untouched, so the last good state stays
+        # retrievable (fmi2GetFMUstate, the outputs).
+        name = type(self).__name__
         if not (math.isfinite(step_size) and step_size > 0.0):
-            self.log(f"{type(self).__name__}: communication step size {step_size!r} s must be "
-                     "finite and > 0", Fmi2Status.error)
+            self.log(f"{name}: communication step size {step_size!r} s must be finite and > 0",
+                     Fmi2Status.error)
             return False
+        for var, attr in self._inputs:
+            value = getattr(self, attr)
+            if not math.isfinite(value):
+                self.log(f"{name}: input {var} = {value!r} at t = {current_time!r} s is not "
+                         "finite; step refused, state kept", Fmi2Status.error)
+                return False
         try:
             self.step(current_time, step_size)
         except (ValueError, ArithmeticError) as exc:
@@ -125,12 +155,14 @@ class TableSlave(Fmi2Slave):
     def _get_fmu_state(self):
         values = {var.name: self.value(var.name) for var in self.VARIABLES}
         core = None if self.core is None else copy.deepcopy(self.core_state())
-        return {"values": values, "core": core, "start_time": getattr(self, "start_time", 0.0)}
+        return {"values": values, "core": core, "start_time": getattr(self, "start_time", 0.0),
+                "reported": sorted(self.reported)}
 
     def _set_fmu_state(self, state):
         for name, value in state["values"].items():
             self.set_value(name, value)
         self.start_time = state["start_time"]
+        self.reported = set(state["reported"])
         if state["core"] is None:
             self.core = None
             self._params_key = None

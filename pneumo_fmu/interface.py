@@ -367,7 +367,10 @@ def build_controller(params, Ts):
     """
     from .control import ControllerModel, SlidingModeController
 
-    nominal = BenchParameters(**{f: params["nominal." + f] for f in _BENCH_FIELDS})
+    try:
+        nominal = BenchParameters(**{f: params["nominal." + f] for f in _BENCH_FIELDS})
+    except ValueError as exc:
+        raise ValueError(str(exc).replace("parameter ", "parameter nominal.", 1)) from None
     return SlidingModeController(
         law=_code(_LAW_BY_CODE, params["law"], "law"),
         gains=_pick(params, ControllerGains),

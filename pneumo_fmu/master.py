@@ -70,6 +70,17 @@ def _shared_callbacks():
     return _CALLBACKS[0][0]
 
 
+def _bundled_guid(unzipdir):
+    """GUID recorded by ``pneumo_fmu.build`` in the FMU's resources (None if absent)."""
+    import json
+
+    try:
+        text = (Path(unzipdir) / "resources" / "bundle_manifest.json").read_text()
+        return json.loads(text).get("guid")
+    except (OSError, ValueError):
+        return None
+
+
 def _status_name(status):
     return STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else f"illegal ({status})"
 
@@ -121,6 +132,13 @@ class FmuInstance:
                 f"{instance_name}: {self.path} holds model {self.md.modelName!r}, "
                 f"expected {expected_model!r}"
             )
+        bundled_guid = _bundled_guid(self._unzipdir)
+        if bundled_guid is not None and bundled_guid != self.md.guid:
+            self._cleanup_dir()
+            raise CoSimulationError(
+                f"{instance_name}: {self.path} declares GUID {self.md.guid} but its binary and "
+                f"resources were built as {bundled_guid}: a modelDescription from another build"
+            )
         if self.md.coSimulation is None:
             self._cleanup_dir()
             raise CoSimulationError(f"{instance_name}: {self.path} has no co-simulation interface")
@@ -149,7 +167,7 @@ class FmuInstance:
     def _last_log(self):
         for status, msg in reversed(self.log):
             if status >= 2 and msg:
-                return f": {msg.strip().splitlines()[0]}"
+                return ": " + " ".join(line.strip() for line in msg.strip().splitlines())
         return ""
 
     def check(self, status, function, t=None):
@@ -183,6 +201,8 @@ class FmuInstance:
 
     def set(self, values):
         """Set variables ``{name: value}`` (Real or Integer, by the modelDescription)."""
+        for n in values:
+            self.vr(n)  # a missing variable is a clear error
         reals = [(self.vr(n), float(v)) for n, v in values.items()
                  if self.variables[n].type == "Real"]
         ints = [(self.vr(n), int(v)) for n, v in values.items()
