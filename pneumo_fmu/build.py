@@ -99,6 +99,10 @@ def fmu_sources():
 def _package_files():
     for name in sorted(BUNDLED_MODULES):
         yield PACKAGE_DIR / name
+    # the compiled twin of the plant integrator, for this interpreter (the FMU falls back to
+    # the pure-Python integrator, with the same results, where it cannot be loaded)
+    yield from sorted(PACKAGE_DIR.glob("_plantc*.so"))
+    yield from sorted(PACKAGE_DIR.glob("_plantc*.pyd"))
 
 
 def content_hash(script):
@@ -113,6 +117,8 @@ def content_hash(script):
 
 def _check_relative_only():
     for f in _package_files():
+        if f.suffix != ".py":
+            continue
         for node in ast.walk(ast.parse(f.read_text(), str(f))):
             names = []
             if isinstance(node, ast.Import):

@@ -55,11 +55,16 @@ class TableSlave(Fmi2Slave):
         self._params_key = None
         #: warnings already given once (e.g. an input saturated), part of the FMU state
         self.reported = set()
+        self._check_inputs = False  # set when a non-finite value may have been set
         self._inputs = tuple(
             (v.name, attribute_name(v.name)) for v in self.VARIABLES if v.causality == "input"
         )
         for var in self.VARIABLES:
             self._register(var)
+        # attribute of each Real, by value reference, for the fast get_real / set_real
+        self._real_attrs = [
+            attribute_name(v.name) if v.type == "Real" else None for v in self.VARIABLES
+        ]
 
     # -- registration ----------------------------------------------------------------------
     def _register(self, var):
@@ -81,6 +86,21 @@ class TableSlave(Fmi2Slave):
             ),
             nested=False,
         )
+
+    # -- hot path: pythonfmu's generic versions cost about 1 us per variable -------------
+    def get_real(self, vrs):
+        attrs = self._real_attrs
+        return [getattr(self, attrs[vr]) for vr in vrs]
+
+    def set_real(self, vrs, values):
+        attrs = self._real_attrs
+        for vr, value in zip(vrs, values, strict=True):
+            attr = attrs[vr]
+            if attr is None:
+                raise TypeError(f"variable with value reference {vr} is not a Real")
+            setattr(self, attr, value)
+        if not math.isfinite(sum(values)):  # NaN and inf propagate through the sum
+            self._check_inputs = True
 
     def value(self, name):
         """Current value of the FMI variable ``name``."""
@@ -137,12 +157,14 @@ class TableSlave(Fmi2Slave):
             self.log(f"{name}: communication step size {step_size!r} s must be finite and > 0",
                      Fmi2Status.error)
             return False
-        for var, attr in self._inputs:
-            value = getattr(self, attr)
-            if not math.isfinite(value):
-                self.log(f"{name}: input {var} = {value!r} at t = {current_time!r} s is not "
-                         "finite; step refused, state kept", Fmi2Status.error)
-                return False
+        if self._check_inputs:
+            for var, attr in self._inputs:
+                value = getattr(self, attr)
+                if not math.isfinite(value):
+                    self.log(f"{name}: input {var} = {value!r} at t = {current_time!r} s is "
+                             "not finite; step refused, state kept", Fmi2Status.error)
+                    return False
+            self._check_inputs = False
         try:
             self.step(current_time, step_size)
         except (ValueError, ArithmeticError) as exc:
@@ -163,6 +185,7 @@ class TableSlave(Fmi2Slave):
             self.set_value(name, value)
         self.start_time = state["start_time"]
         self.reported = set(state["reported"])
+        self._check_inputs = True
         if state["core"] is None:
             self.core = None
             self._params_key = None

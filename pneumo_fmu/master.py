@@ -230,9 +230,9 @@ class FmuInstance:
         self.call_raw("exitInitializationMode")
         self._initialized = True
 
-    def io(self, inputs, outputs):
-        """Fast exchange arrays for the hot loop (see :class:`_IO`)."""
-        return _IO(self, inputs, outputs)
+    def io(self, inputs, outputs, buffer=None, in_at=0, out_at=None):
+        """Fast exchange with pre-built value references (see :class:`_IO`)."""
+        return _IO(self, inputs, outputs, buffer, in_at, out_at)
 
     def _cleanup_dir(self):
         if self._unzipdir:
@@ -262,38 +262,60 @@ class FmuInstance:
 
 
 class _IO:
-    """Value-reference and value arrays built once, and the raw FMI entry points."""
+    """Raw FMI exchange of one instance with a shared buffer (value references built once).
 
-    def __init__(self, inst, inputs, outputs):
+    ``set()`` sends ``buffer[in_at:in_at + len(inputs)]`` to the inputs, ``get()`` writes the
+    outputs into ``buffer[out_at:out_at + len(outputs)]``; with no buffer given, one is made
+    for this instance alone (inputs first, then outputs).
+    """
+
+    def __init__(self, inst, inputs, outputs, buffer=None, in_at=0, out_at=None):
         from fmpy.fmi2 import fmi2Real, fmi2ValueReference
 
         self.inst = inst
         self.c = inst.component
         self.n_in, self.n_out = len(inputs), len(outputs)
+        if buffer is None:
+            buffer = (fmi2Real * (self.n_in + self.n_out))()
+            in_at, out_at = 0, self.n_in
+        self.buffer = buffer
+        base = ctypes.addressof(buffer)
+        size = ctypes.sizeof(fmi2Real)
+        ptr = ctypes.POINTER(fmi2Real)
+        self._in = ctypes.cast(base + in_at * size, ptr)
+        self._out = ctypes.cast(base + out_at * size, ptr)
+        self._in_at, self._out_at = in_at, out_at
         self.vr_in = (fmi2ValueReference * self.n_in)(*[inst.vr(n) for n in inputs])
         self.vr_out = (fmi2ValueReference * self.n_out)(*[inst.vr(n) for n in outputs])
-        self.u = (fmi2Real * self.n_in)()
-        self.y = (fmi2Real * self.n_out)()
         self._set = inst.dll.fmi2SetReal
         self._get = inst.dll.fmi2GetReal
         self._step = inst.dll.fmi2DoStep
 
-    def set_inputs(self, values):
-        self.u[:] = values
-        status = self._set(self.c, self.vr_in, self.n_in, self.u)
+    def set(self):
+        status = self._set(self.c, self.vr_in, self.n_in, self._in)
         if status > 1:
             self.inst.check(status, "fmi2SetReal")
+
+    def get(self):
+        status = self._get(self.c, self.vr_out, self.n_out, self._out)
+        if status > 1:
+            self.inst.check(status, "fmi2GetReal")
 
     def do_step(self, t, h):
         status = self._step(self.c, t, h, 1)
         if status > 1:
             self.inst.check(status, "fmi2DoStep", t)
 
+    def set_inputs(self, values):
+        """Copy ``values`` into the input slice and send them."""
+        for i, v in enumerate(values):
+            self.buffer[self._in_at + i] = v
+        self.set()
+
     def outputs(self):
-        status = self._get(self.c, self.vr_out, self.n_out, self.y)
-        if status > 1:
-            self.inst.check(status, "fmi2GetReal")
-        return self.y[:]
+        """Fetch the outputs and return them as a list."""
+        self.get()
+        return self.buffer[self._out_at:self._out_at + self.n_out]
 
 
 def _outputs(name):
@@ -358,91 +380,146 @@ class CoupledSystem:
         self._stack.close()
 
     def _wire(self):
+        """Lay every exchanged value out in one buffer, so the loop copies nothing.
+
+        Layout: [plant outputs not read by the controller | plant outputs the controller
+        reads | trajectory outputs | controller outputs read by the plant | other controller
+        outputs]. The controller's inputs are then one contiguous slice, and so are the
+        plant's; fmi2GetReal writes straight into the buffer and fmi2SetReal reads from it.
+        """
+        from fmpy.fmi2 import fmi2Real
+
         out = self.outputs
         ctrl_in = [dst for (_, dst) in CONNECTIONS if dst[0] == "SlidingModeController"]
         plant_in = [dst for (_, dst) in CONNECTIONS if dst[0] == "PneumaticPlant"]
-        self.io_p = self.inst["PneumaticPlant"].io([d[1] for d in plant_in], out["PneumaticPlant"])
-        self.io_c = self.inst["SlidingModeController"].io(
-            [d[1] for d in ctrl_in], out["SlidingModeController"])
-        self.io_t = self.inst["ReferenceTrajectory"].io([], out["ReferenceTrajectory"])
         source = {dst: src for src, dst in CONNECTIONS}
-        index = {(name, o): i for name in FMU_NAMES for i, o in enumerate(out[name])}
-        # where each controller input comes from: (0 plant | 1 trajectory, index)
-        order = {"PneumaticPlant": 0, "ReferenceTrajectory": 1}
-        self._c_src = [(order[source[d][0]], index[source[d]]) for d in ctrl_in]
-        self._p_src = [index[source[d]] for d in plant_in]
-        # recorded columns: (0 plant | 1 trajectory | 2 controller, index)
-        where = {**{n: (0, i) for i, n in enumerate(out["PneumaticPlant"])},
-                 **{n: (1, i) for i, n in enumerate(out["ReferenceTrajectory"])},
-                 **{n: (2, i) for i, n in enumerate(out["SlidingModeController"])}}
-        self._cols = [where[n] for n in self.record]
+        c_src = [source[d] for d in ctrl_in]
+        p_src = [source[d] for d in plant_in]
+        n_plant = sum(1 for s in c_src if s[0] == "PneumaticPlant")
+        if [s[0] for s in c_src] != ["PneumaticPlant"] * n_plant + ["ReferenceTrajectory"] * (
+                len(c_src) - n_plant) or {s[0] for s in p_src} != {"SlidingModeController"}:
+            raise CoSimulationError("the wiring does not have the plant/controller/trajectory "
+                                    "topology this master expects")
+        meas = [s[1] for s in c_src[:n_plant]]
+        traj = [s[1] for s in c_src[n_plant:]]
+        if sorted(traj) != sorted(out["ReferenceTrajectory"]):
+            raise CoSimulationError("every trajectory output must feed the controller")
+        to_plant = [s[1] for s in p_src]
+        layout = (
+            [("PneumaticPlant", n) for n in out["PneumaticPlant"] if n not in meas]
+            + [("PneumaticPlant", n) for n in meas]
+            + [("ReferenceTrajectory", n) for n in traj]
+            + [("SlidingModeController", n) for n in to_plant]
+            + [("SlidingModeController", n) for n in out["SlidingModeController"]
+               if n not in to_plant]
+        )
+        self.layout = layout
+        self.buffer = (fmi2Real * len(layout))()
+        self.values = np.frombuffer(self.buffer, dtype=np.float64)  # a view, no copy
+        pos = {item: i for i, item in enumerate(layout)}
+        n_p = len(out["PneumaticPlant"])
+        n_t = len(traj)
+        i_ctrl_in = n_p - n_plant
+        i_ctrl_out = n_p + n_t
+        self.io_p = self.inst["PneumaticPlant"].io(
+            [d[1] for d in plant_in], [n for _, n in layout[:n_p]],
+            self.buffer, i_ctrl_out, 0)
+        self.io_t = self.inst["ReferenceTrajectory"].io([], traj, self.buffer, 0, n_p)
+        self.io_c = self.inst["SlidingModeController"].io(
+            [d[1] for d in ctrl_in], [n for _, n in layout[i_ctrl_out:]],
+            self.buffer, i_ctrl_in, i_ctrl_out)
+        where = {n: pos[(fmu, n)] for fmu, n in layout}
+        self._cols = np.array([where[n] for n in self.record], dtype=np.intp)
 
     def initialize(self):
         """Set the parameters, initialise every FMU and make the first exchange."""
         for name in FMU_NAMES:
             self.inst[name].initialize(self.params[name], self.t0, self.t_stop)
         self.k = 0
-        self._y_p, self._y_t = self.io_p.outputs(), self.io_t.outputs()
-        self._y_c = self.io_c.outputs()
+        self.io_p.get()
+        self.io_t.get()
+        self.io_c.get()
         if self.coupling == "jacobi":
-            self._exchange()
+            self.io_c.set()
+            self.io_p.set()
 
-    def _exchange(self):
-        y_p, y_t = self._y_p, self._y_t
-        self.io_c.set_inputs([(y_p, y_t)[s][i] for s, i in self._c_src])
-        self.io_p.set_inputs([self._y_c[i] for i in self._p_src])
+    def run(self, n_steps, out=None):
+        """Advance ``n_steps`` communication steps.
 
-    def _row(self, t):
-        srcs = (self._y_p, self._y_t, self._y_c)
-        return [t] + [srcs[s][i] for s, i in self._cols]
+        Parameters
+        ----------
+        n_steps : int
+        out : numpy.ndarray, optional
+            ``(n_steps, 1 + len(record))`` float array to fill (allocated if omitted), so a
+            long run can be streamed in blocks without growing memory.
 
-    def run(self, n_steps):
-        """Advance ``n_steps`` communication steps and return their rows (time first)."""
+        Returns
+        -------
+        numpy.ndarray
+            One row per step, time first, then the recorded variables.
+        """
         Ts, t0 = self.Ts, self.t0
-        rows = np.empty((n_steps, len(self.record) + 1))
         io_p, io_c, io_t = self.io_p, self.io_c, self.io_t
-        c_src, p_src = self._c_src, self._p_src
-        jacobi = self.coupling == "jacobi"
-        for j in range(n_steps):
-            t = t0 + self.k * Ts
-            if jacobi:
-                io_c.do_step(t, Ts)
-                io_p.do_step(t, Ts)
-                io_t.do_step(t, Ts)
-                self._y_c = io_c.outputs()
-                rows[j] = self._row(t)
-                self._y_p, self._y_t = io_p.outputs(), io_t.outputs()
-                self._exchange()
-            else:
-                y_p, y_t = self._y_p, self._y_t
-                io_c.set_inputs([(y_p, y_t)[s][i] for s, i in c_src])
-                io_c.do_step(t, Ts)
-                self._y_c = y_c = io_c.outputs()
-                rows[j] = self._row(t)
-                io_p.set_inputs([y_c[i] for i in p_src])
-                io_p.do_step(t, Ts)
-                io_t.do_step(t, Ts)
-                self._y_p, self._y_t = io_p.outputs(), io_t.outputs()
-            self.k += 1
-        return rows
+        c_set, c_step, c_get = io_c.set, io_c.do_step, io_c.get
+        p_set, p_step, p_get = io_p.set, io_p.do_step, io_p.get
+        t_step, t_get = io_t.do_step, io_t.get
+        values = self.values
+        buf = np.empty((n_steps, len(self.layout)))
+        times = np.empty(n_steps)
+        k0 = self.k
+        if self.coupling == "jacobi":
+            for j in range(n_steps):
+                t = t0 + (k0 + j) * Ts
+                times[j] = t
+                c_step(t, Ts)
+                p_step(t, Ts)
+                t_step(t, Ts)
+                c_get()
+                buf[j] = values
+                p_get()
+                t_get()
+                c_set()
+                p_set()
+        else:
+            for j in range(n_steps):
+                t = t0 + (k0 + j) * Ts
+                times[j] = t
+                c_set()
+                c_step(t, Ts)
+                c_get()
+                buf[j] = values
+                p_set()
+                p_step(t, Ts)
+                t_step(t, Ts)
+                p_get()
+                t_get()
+        self.k = k0 + n_steps
+        result = np.empty((n_steps, 1 + len(self._cols))) if out is None else out
+        result[:, 0] = times
+        result[:, 1:] = buf[:, self._cols]
+        return result
 
     def final_row(self):
         """The row at the current time (no step): controller outputs of the last sample."""
-        return np.array([self._row(self.t0 + self.k * self.Ts)])
+        row = np.empty((1, 1 + len(self._cols)))
+        row[0, 0] = self.t0 + self.k * self.Ts
+        row[0, 1:] = self.values[self._cols]
+        return row
 
     def get_state(self):
         """``fmi2GetFMUstate`` of each FMU, with the master's own exchange state."""
         states = {n: self.inst[n].call_raw("getFMUstate") for n in FMU_NAMES}
-        return {"fmus": states, "k": self.k, "y": (self._y_p, self._y_t, self._y_c)}
+        return {"fmus": states, "k": self.k, "values": self.values.copy()}
 
     def set_state(self, state):
         """Restore a state returned by :meth:`get_state`."""
         for n in FMU_NAMES:
             self.inst[n].call_raw("setFMUstate", state["fmus"][n])
         self.k = state["k"]
-        self._y_p, self._y_t, self._y_c = (list(y) for y in state["y"])
+        self.values[:] = state["values"]
         if self.coupling == "jacobi":
-            self._exchange()
+            self.io_c.set()
+            self.io_p.set()
 
     def free_state(self, state):
         """Release the FMU states of :meth:`get_state`."""
@@ -456,7 +533,8 @@ class CoupledSystem:
         self.initialize()
 
 
-def co_simulate(config=None, fmu_dir="dist", coupling="gauss-seidel", record=None, fmus=None):
+def co_simulate(config=None, fmu_dir="dist", coupling="gauss-seidel", record=None, fmus=None,
+                stream=None, block=10000):
     """Co-simulate the three FMUs from t = 0 to the configuration's stop time.
 
     Parameters
@@ -471,6 +549,11 @@ def co_simulate(config=None, fmu_dir="dist", coupling="gauss-seidel", record=Non
         Output variables to record (default: all of :data:`RESULT_FIELDS` but ``time``).
     fmus : dict, optional
         ``{FMU name: path}`` overriding the files in ``fmu_dir``.
+    stream : str or Path, optional
+        Write the rows to this CSV file block by block instead of keeping them: memory stays
+        flat whatever the run's length (``data`` of the result is then None).
+    block : int
+        Rows per block when streaming.
 
     Returns
     -------
@@ -479,8 +562,21 @@ def co_simulate(config=None, fmu_dir="dist", coupling="gauss-seidel", record=Non
     """
     start = _time.perf_counter()
     with CoupledSystem(config, fmu_dir, coupling, record, fmus) as system:
-        rows = np.vstack([system.run(system.config.n_steps), system.final_row()])
+        names = ["time", *system.record]
+        n = system.config.n_steps
+        if stream is not None:
+            from .results import CsvStream
+
+            with CsvStream(stream, names) as sink:
+                buf = np.empty((block, len(names)))
+                done = 0
+                while done < n:
+                    m = min(block, n - done)
+                    sink.write(system.run(m, out=buf[:m]))
+                    done += m
+                sink.write(system.final_row())
+            return RunResult(system.config, None, _time.perf_counter() - start)
+        rows = np.vstack([system.run(n), system.final_row()])
     wall = _time.perf_counter() - start
-    names = ["time", *system.record]
     data = np.ascontiguousarray(rows).view(result_dtype(names)).ravel()
     return RunResult(system.config, data, wall)

@@ -34,16 +34,24 @@ right-hand side stays Lipschitz and a fixed-step Runge-Kutta scheme converges.
 from __future__ import annotations
 
 import math
-import random
+
+import numpy as np
 
 from .params import BenchParameters, RealisticEffects, SensorParameters, check_range
 from .valve import fit_affine_model, iso6358_flow
+
+try:  # the compiled twin of integrate_python (optional: built with the package)
+    from . import _plantc
+except ImportError:  # pragma: no cover - depends on the platform
+    _plantc = None
 
 __all__ = [
     "PlantConstants",
     "rhs",
     "core_rhs",
+    "acceleration",
     "integrate",
+    "integrate_python",
     "equilibrium_p_N",
     "SensorChain",
     "Plant",
@@ -74,7 +82,7 @@ class PlantConstants:
     __slots__ = (
         "bench", "effects", "valve_model", "M", "half", "S_P", "S_N", "V_P0", "V_N0",
         "b", "F_c", "v_c", "F_ext", "krT", "k", "rT", "p_s", "p_atm", "b_cr", "T",
-        "c_leak", "c_open", "u_max", "inv_tau", "w_v", "affine",
+        "c_leak", "c_open", "u_max", "inv_tau", "w_v", "affine", "native",
     )
 
     def __init__(self, bench, effects, valve_model=None, f_v=0.0):
@@ -106,6 +114,17 @@ class PlantConstants:
         self.u_max = bench.u_max
         self.inv_tau = 0.0 if effects.tau_spool == 0 else 1.0 / effects.tau_spool
         self.w_v = 2.0 * math.pi * f_v
+        self.native = self.compiled() if _plantc is not None else None
+
+    def compiled(self):
+        """These constants packed for ``pneumo_fmu._plantc.integrate``."""
+        values = tuple(float(getattr(self, name)) for name in (
+            "M", "half", "S_P", "S_N", "V_P0", "V_N0", "b", "F_c", "v_c", "F_ext", "krT", "k",
+            "p_s", "p_atm", "b_cr", "T", "c_leak", "c_open", "u_max", "inv_tau", "w_v"))
+        vm = self.valve_model
+        if vm is None:
+            return _plantc.constants(False, values, 0.0, 1.0, (0.0,), (0.0,), (0.0,))
+        return _plantc.constants(True, values, vm.p_lo, vm.p_hi, vm.phi, vm.psi_pos, vm.psi_neg)
 
 
 def _flows(u, p, c):
@@ -119,6 +138,17 @@ def _flows(u, p, c):
     c_exh = c.c_leak + c.c_open * (-x if x < 0.0 else 0.0)
     q_sup = iso6358_flow(c_sup, c.p_s, p, c.b_cr, c.T)
     return q_sup - iso6358_flow(c_exh, p, c.p_atm, c.b_cr, c.T), q_sup
+
+
+def acceleration(x, c):
+    """dv/dt of model (1) at state ``x`` [m/s2], end stops included (as in :func:`core_rhs`)."""
+    y, v = x[0], x[1]
+    f = c.S_P * x[2] - c.S_N * x[3] - c.b * v - c.F_ext
+    if c.F_c:
+        f -= c.F_c * math.tanh(v / c.v_c)
+    if (y >= c.half and v >= 0.0 and f > 0.0) or (y <= -c.half and v <= 0.0 and f < 0.0):
+        return 0.0
+    return f / c.M
 
 
 def core_rhs(x, s_P, s_N, c):
@@ -141,12 +171,7 @@ def core_rhs(x, s_P, s_N, c):
     y, v, p_P, p_N = x[0], x[1], x[2], x[3]
     q_P, sup_P = _flows(s_P, p_P, c)
     q_N, sup_N = _flows(s_N, p_N, c)
-    f = c.S_P * p_P - c.S_N * p_N - c.b * v - c.F_ext
-    if c.F_c:
-        f -= c.F_c * math.tanh(v / c.v_c)
-    acc = f / c.M
-    if (y >= c.half and v >= 0.0 and f > 0.0) or (y <= -c.half and v <= 0.0 and f < 0.0):
-        acc = 0.0
+    acc = acceleration(x, c)
     V_P = c.V_P0 + c.S_P * y
     V_N = c.V_N0 - c.S_N * y
     dp_P = (c.krT * q_P - c.k * c.S_P * p_P * v) / V_P
@@ -248,6 +273,18 @@ def _zero_crossing(x0, u, tau, dt):
 def integrate(x, u_P, u_N, dt, c, h_max=H_MAX):
     """Integrate the plant over one control period ``dt`` with held inputs.
 
+    Runs the compiled twin of :func:`integrate_python` (``pneumo_fmu._plantc``, the same
+    arithmetic in the same order) when it is available, and :func:`integrate_python`
+    otherwise; both give the same doubles (a test). See :func:`integrate_python`.
+    """
+    if c.native is not None:
+        return _plantc.integrate(x, u_P, u_N, dt, c.native, h_max)
+    return integrate_python(x, u_P, u_N, dt, c, h_max)
+
+
+def integrate_python(x, u_P, u_N, dt, c, h_max=H_MAX):
+    """Integrate the plant over one control period ``dt`` with held inputs (definition).
+
     The spool lag, linear with a constant input, is solved exactly; the rest of the state
     is integrated by classical RK4 with equal sub-steps no longer than ``h_max``. The period
     is first split where a spool crosses zero (the valve switches from its exhaust to its
@@ -320,6 +357,11 @@ class SensorChain:
     the stroke. Velocity: the plant's low-pass state ``v_f`` (analog differentiation and
     first-order filter) plus noise. Pressures: noise, then converters spanning 0..p_range.
 
+    The noise comes from numpy's PCG64 generator seeded with ``sensors.seed``, drawn in
+    blocks of :attr:`BLOCK` samples of the four sensors (one row per measurement), so that a
+    sample costs an index rather than a generator call. The state is the generator's state
+    at the start of the current block and the position in it.
+
     Parameters
     ----------
     sensors : SensorParameters
@@ -327,17 +369,27 @@ class SensorChain:
         Stroke l [m], the span of the position converter.
     """
 
+    BLOCK = 4096
+
     def __init__(self, sensors, stroke):
         self.sensors = sensors
         self.stroke = stroke
-        self.rng = random.Random(sensors.seed)
         bits = sensors.adc_bits
         self._q_y = stroke / 2**bits if bits else 0.0
         self._q_p = sensors.p_range / 2**bits if bits else 0.0
+        self._sigma = (sensors.sigma_y, sensors.sigma_v, sensors.sigma_p, sensors.sigma_p)
+        self.reset()
 
     def reset(self):
         """Restart the noise sequence from the seed."""
-        self.rng.seed(self.sensors.seed)
+        self._gen = np.random.Generator(np.random.PCG64(self.sensors.seed))
+        self._new_block()
+
+    def _new_block(self):
+        self._block_state = self._gen.bit_generator.state
+        noise = self._gen.standard_normal((self.BLOCK, 4)) * np.array(self._sigma)
+        self._block = noise.tolist()  # plain floats: cheap to index in the hot loop
+        self._pos = 0
 
     @staticmethod
     def _adc(value, lo, hi, q):
@@ -350,29 +402,40 @@ class SensorChain:
 
     def measure(self, x):
         """Return the measured ``(y, v, p_P, p_N)`` for the plant state ``x``."""
-        s = self.sensors
-        gauss = self.rng.gauss
+        if self._pos == self.BLOCK:
+            self._new_block()
+        e_y, e_v, e_pP, e_pN = self._block[self._pos]
+        self._pos += 1
         half = self.stroke / 2
-        y = x[0] + (gauss(0.0, s.sigma_y) if s.sigma_y else 0.0)
-        v = x[7] + (gauss(0.0, s.sigma_v) if s.sigma_v else 0.0)
-        p_P = x[2] + (gauss(0.0, s.sigma_p) if s.sigma_p else 0.0)
-        p_N = x[3] + (gauss(0.0, s.sigma_p) if s.sigma_p else 0.0)
+        p_range = self.sensors.p_range
         return (
-            self._adc(y, -half, half, self._q_y),
-            v,
-            self._adc(p_P, 0.0, s.p_range, self._q_p),
-            self._adc(p_N, 0.0, s.p_range, self._q_p),
+            self._adc(x[0] + e_y, -half, half, self._q_y),
+            x[7] + e_v,
+            self._adc(x[2] + e_pP, 0.0, p_range, self._q_p),
+            self._adc(x[3] + e_pN, 0.0, p_range, self._q_p),
         )
 
     def get_state(self):
         """Generator state as JSON-serialisable plain data."""
-        version, internal, gauss_next = self.rng.getstate()
-        return [version, list(internal), gauss_next]
+        return {"block_start": _plain(self._block_state), "position": self._pos}
 
     def set_state(self, state):
         """Restore a state returned by :meth:`get_state`."""
-        version, internal, gauss_next = state
-        self.rng.setstate((version, tuple(internal), gauss_next))
+        self._gen = np.random.Generator(np.random.PCG64())
+        self._gen.bit_generator.state = state["block_start"]
+        self._new_block()
+        self._pos = int(state["position"])
+
+
+def _plain(obj):
+    """A deep copy made of dicts, lists, ints, floats and strings (JSON-serialisable)."""
+    if isinstance(obj, dict):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    return obj
 
 
 class Plant:
@@ -433,8 +496,8 @@ class Plant:
 
     @property
     def acceleration(self):
-        """Acceleration of the current state [m/s2]."""
-        return rhs(self.x, self.x[5], self.x[6], self.const)[1]
+        """Acceleration of the current state [m/s2] (end stops included)."""
+        return acceleration(self.x, self.const)
 
     def get_state(self):
         """Complete internal state as JSON-serialisable plain data."""

@@ -15,6 +15,7 @@ psi, fitted by least squares on a grid of the static characteristic (:func:`fit_
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -199,6 +200,15 @@ def _characteristic(bench, n_p, n_u):
 
 
 def fit_affine_model(bench=None, degree=5, n_p=241, n_u=41, psi_floor_frac=0.02):
+    """Fit the affine model (2); see :func:`_fit_affine_model` (results are cached)."""
+    bench = BenchParameters() if bench is None else bench
+    if not 1 <= int(degree) <= 12:
+        raise ValueError(f"parameter degree = {degree!r} is outside the allowed range [1, 12]")
+    return _fit_affine_model(bench, int(degree), int(n_p), int(n_u), float(psi_floor_frac))
+
+
+@functools.lru_cache(maxsize=64)
+def _fit_affine_model(bench, degree, n_p, n_u, psi_floor_frac):
     """Fit the affine model (2) to the valve's static characteristic by least squares.
 
     The characteristic q_m(u, p) of :func:`valve_flow` is sampled on a grid of ``n_p``
@@ -221,10 +231,6 @@ def fit_affine_model(bench=None, degree=5, n_p=241, n_u=41, psi_floor_frac=0.02)
     -------
     AffineValveModel
     """
-    bench = BenchParameters() if bench is None else bench
-    if not 1 <= int(degree) <= 12:
-        raise ValueError(f"parameter degree = {degree!r} is outside the allowed range [1, 12]")
-    degree = int(degree)
     pp, uu, q = _characteristic(bench, n_p, n_u)
     x = (2.0 * pp - bench.p_atm - bench.p_s) / (bench.p_s - bench.p_atm)
     powers = np.vander(x, degree + 1)  # highest degree first

@@ -179,3 +179,33 @@ def test_wrong_fmu_files_are_refused_clearly(fmu_dir, tmp_path, make, match):
     with pytest.raises(CoSimulationError, match=match):
         co_simulate(SimulationConfig(stop_time=0.01), fmu_dir,
                     fmus={"PneumaticPlant": make(fmu_dir, tmp_path)})
+
+
+def test_streamed_run_equals_the_in_memory_run(fmu_dir, tmp_path):
+    from pneumo_fmu.results import read_csv
+
+    config = SimulationConfig(stop_time=0.6)
+    kept = co_simulate(config, fmu_dir).data
+    streamed = co_simulate(config, fmu_dir, stream=tmp_path / "s.csv", block=250)
+    assert streamed.data is None
+    back = read_csv(tmp_path / "s.csv")
+    assert back.dtype.names == kept.dtype.names
+    for name in kept.dtype.names:
+        np.testing.assert_array_equal(back[name], kept[name])
+
+
+def test_interrupted_stream_leaves_no_file(fmu_dir, tmp_path, monkeypatch):
+    calls = []
+    original = CoupledSystem.run
+
+    def run_then_interrupt(self, n, out=None):
+        calls.append(n)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return original(self, n, out)
+
+    monkeypatch.setattr(CoupledSystem, "run", run_then_interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        co_simulate(SimulationConfig(stop_time=1.0), fmu_dir, stream=tmp_path / "s.csv",
+                    block=100)
+    assert list(tmp_path.iterdir()) == []

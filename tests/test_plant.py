@@ -133,3 +133,21 @@ def test_state_round_trip_restores_the_noise_sequence():
 def test_bad_initial_state_is_refused():
     with pytest.raises(ValueError, match=r"parameter y0 = 0.3 .*\[-0.25, 0.25\]"):
         Plant(x0=(0.3, 0.0, 3e5, 3e5))
+
+
+@pytest.mark.parametrize("fidelity", ["realistic", "ideal"])
+def test_compiled_integrator_is_bit_identical_to_the_python_definition(fidelity):
+    from pneumo_fmu import plant as plant_module
+
+    if plant_module._plantc is None:
+        pytest.skip("the compiled integrator was not built (no C compiler at install time)")
+    c, xs, us = _recorded_inputs(fidelity, stop_time=0.6)
+    rng = np.random.default_rng(3)
+    extreme = [tuple(rng.uniform(-15.0, 15.0, 2)) for _ in range(200)]
+    x = xs[0]
+    for k, (u_P, u_N) in enumerate(list(us) + extreme):
+        x0 = xs[k] if k < len(xs) else x
+        fast = integrate(x0, u_P, u_N, 1e-3, c)
+        slow = plant_module.integrate_python(x0, u_P, u_N, 1e-3, c)
+        assert fast == slow, k
+        x = fast
