@@ -45,6 +45,8 @@ BUNDLED_MODULES = frozenset({
     "interface.py", "fmu_support.py",
 })
 MANIFEST = "resources/bundle_manifest.json"
+#: The SSP package written beside the FMUs.
+SSP_NAME = "PneumaticServo.ssp"
 
 #: Capability flags, set deliberately (README, "Capability flags").
 COSIM_FLAGS = {
@@ -373,10 +375,15 @@ def build_all(out_dir="dist", only_if_needed=False):
     Returns
     -------
     dict
-        ``{name: Path}`` of the three FMUs.
+        ``{name: Path}`` of the three FMUs. ``PneumaticServo.ssp``, the SSP package wiring
+        them, is written beside them too.
     """
     out_dir = Path(out_dir)
     todo = needs_build(out_dir) if only_if_needed else list(FMU_NAMES)
     for name in todo:
         build_fmu(name, out_dir)
+    if todo or not (out_dir / SSP_NAME).is_file():
+        from .ssp import write_ssp
+
+        write_ssp(out_dir)  # the SSP package embeds copies of the FMUs
     return {name: out_dir / f"{name}.fmu" for name in FMU_NAMES}

@@ -52,11 +52,13 @@ def build_parser():
     build.set_defaults(func=_cmd_build)
 
     sim = sub.add_parser("simulate", help="run the closed loop and print its metrics")
-    sim.add_argument("--engine", choices=("fmu", "reference"), default="fmu",
+    sim.add_argument("--engine", choices=("fmu", "reference", "libcosim"), default="fmu",
                      help="fmu: co-simulate the three FMUs with the fmpy master (default); "
-                     "reference: the monolithic library loop")
-    sim.add_argument("--coupling", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
-                     help="master algorithm of the fmu engine (default: gauss-seidel)")
+                     "reference: the monolithic library loop; libcosim: the SSP package in "
+                     "libcosim (needs the libcosim extra)")
+    sim.add_argument("--coupling", choices=("gauss-seidel", "jacobi"), default=None,
+                     help="master algorithm of the fmu engine (default: gauss-seidel; "
+                     "libcosim is always jacobi)")
     sim.add_argument("--fmu-dir", default="dist", metavar="DIR",
                      help="folder of the FMUs, built there when missing or out of date "
                      "(default: dist)")
@@ -89,6 +91,14 @@ def build_parser():
                      help="folder of the reference results (default: tests/reference of the "
                      "source tree)")
     val.set_defaults(func=_cmd_validate)
+
+    from .hostenv import SHELLS
+
+    env = sub.add_parser("env", help="print the environment a non-Python FMI host needs to run "
+                         "the FMUs with this Python")
+    env.add_argument("--shell", choices=SHELLS, default=None,
+                     help="syntax of the lines (default: sh on Linux, cmd on Windows)")
+    env.set_defaults(func=_cmd_env)
     return parser
 
 
@@ -141,15 +151,29 @@ def _ensure_fmus(fmu_dir):
 
 def _cmd_simulate(args):
     config = _config_from_args(args)
+    if args.engine != "fmu" and args.coupling is not None and not (
+            args.engine == "libcosim" and args.coupling == "jacobi"):
+        raise UsageError(f"--coupling {args.coupling} does not apply to the {args.engine} "
+                         "engine" + (" (its fixed-step algorithm is jacobi)"
+                                     if args.engine == "libcosim" else ""))
+    coupling = args.coupling or ("jacobi" if args.engine == "libcosim" else "gauss-seidel")
     if args.engine == "reference":
         from .simulation import simulate_reference
 
         result = simulate_reference(config)
+    elif args.engine == "libcosim":
+        from pathlib import Path
+
+        from .build import SSP_NAME
+        from .cosim_libcosim import simulate_libcosim
+
+        _ensure_fmus(args.fmu_dir)
+        result = simulate_libcosim(config, Path(args.fmu_dir) / SSP_NAME)
     else:
         from .master import co_simulate
 
         _ensure_fmus(args.fmu_dir)
-        result = co_simulate(config, args.fmu_dir, args.coupling)
+        result = co_simulate(config, args.fmu_dir, coupling)
     metrics = result.metrics
     if args.out:
         from .results import write_csv
@@ -164,7 +188,7 @@ def _cmd_simulate(args):
                  for k, v in metrics.items()}
         print(json.dumps(clean))
     else:
-        engine = args.engine if args.engine == "reference" else f"fmu ({args.coupling})"
+        engine = args.engine if args.engine == "reference" else f"{args.engine} ({coupling})"
         print(
             f"{PROG} simulate: engine {engine}, law {config.law}, scenario "
             f"{config.scenario}, plant {config.plant}, {config.duration:g} s at "
@@ -175,6 +199,13 @@ def _cmd_simulate(args):
             print(f"  results written to {args.out}")
         if args.plot:
             print(f"  figures written to {args.plot}/")
+    return 0
+
+
+def _cmd_env(args):
+    from .hostenv import env_lines
+
+    print("\n".join(env_lines(args.shell)))
     return 0
 
 

@@ -77,3 +77,24 @@ def test_fmu_engine_builds_missing_fmus(tmp_path, capsys):
     # up to date now: a second run builds nothing
     assert main(["simulate", "--fmu-dir", str(target), "--stop-time", "0.02", "--json"]) == 0
     assert "building" not in capsys.readouterr().err
+
+
+def test_env_prints_the_host_environment(capsys):
+    assert main(["env", "--shell", "sh"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("# environment for a non-Python FMI host")
+    assert any(line.startswith("export LD_PRELOAD=") and "libpython" in line for line in lines)
+    assert any(line.startswith("export PYTHONHOME=") for line in lines)
+
+
+def test_libcosim_engine_through_the_cli(fmu_dir, capsys):
+    pytest.importorskip("libcosimpy", reason="libcosimpy (the libcosim extra) is not installed")
+    assert main(["simulate", "--engine", "libcosim", "--fmu-dir", str(fmu_dir),
+                 "--stop-time", "0.2", "--json"]) == 0
+    import json
+
+    metrics = json.loads(capsys.readouterr().out)
+    assert metrics["max_pos_error_mm"] < 1.0
+    assert main(["simulate", "--engine", "libcosim", "--coupling", "gauss-seidel",
+                 "--fmu-dir", str(fmu_dir)]) == 2
+    assert "its fixed-step algorithm is jacobi" in capsys.readouterr().err

@@ -1,0 +1,387 @@
+"""SSP 1.0 package of the three FMUs: ``PneumaticServo.ssp``, written with pyssp-standard.
+
+The package holds
+
+- ``SystemStructure.ssd`` at its root: system ``PneumaticServo`` with one component per FMU
+  (``type="application/x-fmu-sharedlibrary"``, ``source="resources/<FMU>.fmu"``), a connector
+  for every input and output of each FMU (type and unit from the FMU's modelDescription), the
+  wiring of :data:`pneumo_fmu.interface.CONNECTIONS`, the units used, and a
+  ``DefaultExperiment`` from 0 to the run's stop time whose ``com.opensimulationplatform``
+  annotation declares the fixed-step algorithm with ``baseStepSize`` = Ts (libcosim reads the
+  base step from there);
+- ``resources/<FMU>.fmu``: the three FMUs, unchanged;
+- ``resources/<FMU>.ssv``: one parameter set per component with the values of
+  :func:`pneumo_fmu.interface.start_values`, bound to its component by a ``ParameterBinding``
+  (one file per component because libcosim ignores the binding's ``prefix``, and the plant and
+  the controller both have a parameter ``k``).
+
+Everything is written through pyssp-standard's object model (``SSP``, ``SSD``, ``System``,
+``Component``, ``Connector``, ``Connection``, ``ParameterBinding``, ``DefaultExperiment``,
+``SSV``, ``Units``, ``Annotation``); the only raw XML is the content of the OSP annotation,
+which the SSP standard leaves free (``xs:any``) and which pyssp-standard takes as an lxml
+element. Three small work-arounds for pyssp-standard 0.9.1, each marked where it is made: it
+writes ``ssd:Units`` after ``ssd:DefaultExperiment`` (schema-invalid; a subclass moves the
+element), its SSV ``name`` setter does not reach the element, and it serialises an absent
+``unit`` as ``None``. :func:`check_ssp` runs pyssp-standard's schema and connection checks
+on a written package.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+
+from .interface import CONNECTIONS, FMU_NAMES, start_values
+from .simulation import SimulationConfig
+
+__all__ = [
+    "OSP_ANNOTATION_TYPE",
+    "OSP_NAMESPACE",
+    "SSP_NAME",
+    "SYSTEM_NAME",
+    "SspError",
+    "check_ssp",
+    "read_base_step",
+    "read_parameter_sets",
+    "write_ssp",
+]
+
+#: File name of the package.
+SSP_NAME = "PneumaticServo.ssp"
+#: Name of the SSD and of its system.
+SYSTEM_NAME = "PneumaticServo"
+#: Annotation type and namespace that libcosim's SSP parser reads (prefix ``osp``).
+OSP_ANNOTATION_TYPE = "com.opensimulationplatform"
+OSP_NAMESPACE = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+FMU_MIME_TYPE = "application/x-fmu-sharedlibrary"
+
+
+class SspError(ValueError):
+    """An SSP package cannot be written or read as this project's system."""
+
+
+def _ssd_class():
+    """pyssp-standard's SSD, writing ``Units`` before ``DefaultExperiment`` as the schema says.
+
+    pyssp-standard 0.9.1 appends ``ssd:Units`` after ``ssd:DefaultExperiment``, which the
+    SSD schema (sequence System, Enumerations, Units, DefaultExperiment, Annotations)
+    rejects; this subclass only moves the element into place after pyssp-standard's writer.
+    """
+    from pyssp_standard import SSD
+
+    class OrderedSSD(SSD):
+        def __write__(self):
+            super().__write__()
+            ns = self.namespaces["ssd"]
+            units = self.root.find(f"{{{ns}}}Units")
+            experiment = self.root.find(f"{{{ns}}}DefaultExperiment")
+            if units is not None and experiment is not None:
+                experiment.addprevious(units)
+
+    return OrderedSSD
+
+
+def _fmu_description(path):
+    """``(variables by name, units by name)`` of an FMU, read with pyssp-standard."""
+    from pyssp_standard import FMU
+
+    if not Path(path).is_file():
+        raise SspError(f"FMU {path} does not exist (build the FMUs first: pneumo-fmu build)")
+    try:
+        with FMU(path, mode="r") as fmu:
+            md = fmu.model_description
+            variables = {v.name: v for v in md.variables()}
+            units = {} if md.units is None else {u.name: u for u in md.units}
+    except (OSError, zipfile.BadZipFile, IndexError, KeyError) as exc:
+        raise SspError(f"{path} is not a readable FMU ({type(exc).__name__}: {exc})") from None
+    return variables, units
+
+
+def _type_name(variable):
+    return type(variable.type_).__name__.removeprefix("Type")
+
+
+def _connector(variable):
+    from pyssp_standard.common_content_ssc import TypeInteger, TypeReal
+    from pyssp_standard.ssd import Connector
+
+    kind = _type_name(variable)
+    if kind == "Real":
+        type_ = TypeReal(variable.type_.unit)
+    elif kind == "Integer":
+        type_ = TypeInteger()
+    else:
+        raise SspError(f"variable {variable.name!r}: type {kind} is not used by these FMUs")
+    return Connector(name=variable.name, kind=variable.causality, type_=type_)
+
+
+def _base_step_annotation(Ts):
+    """The ``com.opensimulationplatform`` annotation declaring libcosim's fixed-step algorithm."""
+    from lxml import etree
+    from pyssp_standard import Annotation
+
+    # libcosim reads the tree with literal prefixes ("osp:Algorithm") and takes every child of
+    # osp:Algorithm, attributes included, for an algorithm: the osp prefix must therefore be
+    # declared on ssc:Annotation, not on osp:Algorithm
+    ssc = Annotation.namespaces["ssc"]
+    root = etree.Element(etree.QName(ssc, "Annotation"), type=OSP_ANNOTATION_TYPE,
+                         nsmap={"ssc": ssc, "osp": OSP_NAMESPACE})
+    annotation = Annotation(root)
+    algorithm = etree.SubElement(root, etree.QName(OSP_NAMESPACE, "Algorithm"))
+    etree.SubElement(algorithm, etree.QName(OSP_NAMESPACE, "FixedStepAlgorithm"),
+                     baseStepSize=repr(float(Ts)))
+    return annotation
+
+
+def _write_ssv(path, name, values, variables, units):
+    """One parameter set ``name`` with ``values`` (``{variable: value}``) at ``path``."""
+    from pyssp_standard import SSV
+    from pyssp_standard.unit import BaseUnit, Unit
+
+    with SSV(path, mode="w") as ssv:
+        # pyssp-standard 0.9.1's generated property setters do not reach the wrapped
+        # element (they set an attribute named "ssv_elem.name"): set the name on it
+        ssv.ssv_elem.name = name
+        for pname, value in values.items():
+            var = variables.get(pname)
+            if var is None or var.causality != "parameter":
+                raise SspError(f"{name}: {pname!r} is not a parameter of the FMU")
+            kind = _type_name(var)
+            if kind == "Real":
+                unit = var.type_.unit
+                # a unit without an SI base-unit form (fractional exponents) cannot be
+                # declared in SSP (BaseUnit exponents are integers): leave it out
+                known = unit in units and units[unit].base_unit is not None
+                ssv.add_parameter(pname, "Real", value=repr(float(value)),
+                                  unit=unit if known else None)
+                # pyssp-standard 0.9.1 keeps unit=None as an attribute and lxml then refuses
+                # to serialise it: drop the absent optional attributes
+                attrs = ssv.parameters[-1]["type_value"].parameter
+                for key in [k for k, v in attrs.items() if v is None]:
+                    del attrs[key]
+                if known:
+                    ssv.units.add_unit(Unit(unit, base_unit=BaseUnit(
+                        units[unit].base_unit.to_dict())))
+            elif kind == "Integer":
+                ssv.add_parameter(pname, "Integer", value=int(value))
+            else:
+                raise SspError(f"{name}: parameter {pname!r} has unsupported type {kind}")
+
+
+def write_ssp(fmu_dir, out_path=None, config=None):
+    """Write the SSP package of the three FMUs, wired as :data:`~.interface.CONNECTIONS`.
+
+    Parameters
+    ----------
+    fmu_dir : str or Path
+        Folder holding ``PneumaticPlant.fmu``, ``SlidingModeController.fmu`` and
+        ``ReferenceTrajectory.fmu``.
+    out_path : str or Path, optional
+        The ``.ssp`` to write (default: ``fmu_dir / "PneumaticServo.ssp"``). It is written
+        atomically: a failure leaves no partial file.
+    config : SimulationConfig, optional
+        Run whose parameter values go into the parameter sets and whose controller period
+        ``Ts`` [s] and stop time [s] go into the default experiment
+        (default: ``SimulationConfig()``, the 8 s tracking scenario at Ts = 1 ms).
+
+    Returns
+    -------
+    Path
+        The written package.
+
+    Raises
+    ------
+    SspError
+        An FMU is missing or unreadable, or lacks a variable the wiring or the parameter
+        sets need.
+    """
+    from pyssp_standard import SSP, Connection
+    from pyssp_standard.ssd import Component, DefaultExperiment, ParameterBinding, System
+    from pyssp_standard.unit import BaseUnit, Unit
+
+    from . import __version__
+
+    config = SimulationConfig() if config is None else config
+    fmu_dir = Path(fmu_dir)
+    out_path = fmu_dir / SSP_NAME if out_path is None else Path(out_path)
+    if out_path.suffix != ".ssp":
+        raise SspError(f"SSP output {out_path} must end in .ssp")
+    described = {name: _fmu_description(fmu_dir / f"{name}.fmu") for name in FMU_NAMES}
+    params = start_values(config)
+
+    for (src, out), (dst, inp) in CONNECTIONS:
+        for fmu, var, causality in ((src, out, "output"), (dst, inp, "input")):
+            v = described[fmu][0].get(var)
+            if v is None or v.causality != causality:
+                raise SspError(f"{fmu_dir / (fmu + '.fmu')} has no {causality} {var!r} "
+                               "(the FMU does not match pneumo_fmu.interface.CONNECTIONS)")
+
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(suffix=".ssp", prefix=f".{out_path.stem}-", dir=out_path.parent)
+    os.close(fd)
+    os.unlink(tmp)  # pyssp-standard creates the archive itself
+    tmp = Path(tmp)
+    try:
+        with SSP(tmp, mode="w") as ssp:
+            system = System(name=SYSTEM_NAME)
+            used_units = {}
+            for name in FMU_NAMES:
+                fmu_path = fmu_dir / f"{name}.fmu"
+                ssp.add_resource(fmu_path)
+                variables, units = described[name]
+                comp = Component()
+                comp.name = name
+                comp.component_type = FMU_MIME_TYPE
+                comp.source = f"resources/{name}.fmu"
+                comp.connectors = [_connector(v) for v in variables.values()
+                                   if v.causality in ("input", "output")]
+                for c in comp.connectors:
+                    unit = getattr(c.type_, "unit", None)
+                    if unit:
+                        base = units[unit].base_unit if unit in units else None
+                        if base is None:
+                            raise SspError(f"{name}: connector {c.name!r} has unit {unit!r} "
+                                           "without an SI base-unit form")
+                        used_units[unit] = base
+                ssv_rel = f"resources/{name}.ssv"
+                _write_ssv(ssp.get_file_temp_path(ssv_rel), f"{name}_parameters",
+                           params[name], variables, units)
+                comp.parameter_bindings = [ParameterBinding(source=ssv_rel)]
+                system.elements.append(comp)
+            for (src, out), (dst, inp) in CONNECTIONS:
+                system.connections.append(Connection(
+                    start_element=src, start_connector=out, end_element=dst, end_connector=inp))
+
+            ssd_path = ssp.get_file_temp_path("SystemStructure.ssd")
+            with _ssd_class()(ssd_path, mode="w") as ssd:
+                ssd.name = SYSTEM_NAME
+                ssd.version = "1.0"
+                ssd.top_level_metadata.generationTool = (
+                    f"pneumo-fmu {__version__} with pyssp_standard")
+                ssd.system = system
+                for unit in sorted(used_units):
+                    ssd.units.add_unit(Unit(unit, base_unit=BaseUnit(used_units[unit].to_dict())))
+                experiment = DefaultExperiment()
+                experiment.start_time = 0.0
+                experiment.stop_time = float(config.duration)
+                experiment.annotations.add_annotation(_base_step_annotation(config.Ts))
+                ssd.default_experiment = experiment
+        os.replace(tmp, out_path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return out_path
+
+
+def _open_ssd(path):
+    from pyssp_standard import SSD
+
+    return SSD(path, mode="r")
+
+
+def check_ssp(ssp_path):
+    """Problems of an SSP package, by pyssp-standard's checks (an empty list: valid).
+
+    Validates ``SystemStructure.ssd`` against the SSP 1.0 SSD schema and every ``.ssv`` in
+    ``resources/`` against the SSV schema, runs pyssp-standard's connection checks (allowed
+    connector kinds, one source per input, no unconnected input, no unknown connector), and
+    checks that every component's source and parameter set is in the package.
+
+    Parameters
+    ----------
+    ssp_path : str or Path
+
+    Returns
+    -------
+    list of str
+    """
+    from pyssp_standard import SSP, SSV
+
+    ssp_path = Path(ssp_path)
+    if not zipfile.is_zipfile(ssp_path):
+        return [f"{ssp_path} is not a zip archive"]
+    problems = []
+    with SSP(ssp_path, mode="r") as ssp:
+        root = ssp.unpacked_path
+        ssd_path = root / "SystemStructure.ssd"
+        if not ssd_path.is_file():
+            return [f"{ssp_path}: no SystemStructure.ssd at the root"]
+        ssd = _open_ssd(ssd_path)
+        try:
+            ssd.__check_compliance__()
+        except Exception as exc:  # xmlschema raises its own validation error types
+            problems.append(f"SystemStructure.ssd: {exc}")
+        problems += [f"SystemStructure.ssd: {w}" for w in ssd.check_connections(
+            unconnected_inputs=True, connector_not_in_system=True)]
+        for element in ssd.system.elements:
+            if not (root / element.source).is_file():
+                problems.append(f"component {element.name}: source {element.source} missing")
+            for binding in element.parameter_bindings or []:
+                if binding.source and not (root / binding.source).is_file():
+                    problems.append(f"component {element.name}: parameter set "
+                                    f"{binding.source} missing")
+        for ssv_path in sorted((root / "resources").glob("*.ssv")):
+            try:
+                SSV(ssv_path, mode="r").__check_compliance__()
+            except Exception as exc:
+                problems.append(f"resources/{ssv_path.name}: {exc}")
+    return problems
+
+
+def read_base_step(ssp_path):
+    """Base step [s] of the ``com.opensimulationplatform`` FixedStepAlgorithm annotation.
+
+    Returns
+    -------
+    float or None
+        None when the package declares no fixed-step algorithm.
+
+    Raises
+    ------
+    SspError
+        Not a zip archive, or no ``SystemStructure.ssd`` at its root.
+    """
+    from pyssp_standard import SSP
+
+    ssp_path = Path(ssp_path)
+    if not zipfile.is_zipfile(ssp_path):
+        raise SspError(f"{ssp_path} is not an SSP package (not a zip archive)")
+    with SSP(ssp_path, mode="r") as ssp:
+        ssd_path = ssp.unpacked_path / "SystemStructure.ssd"
+        if not ssd_path.is_file():
+            raise SspError(f"{ssp_path} has no SystemStructure.ssd at its root")
+        ssd = _open_ssd(ssd_path)
+        exp = ssd.default_experiment
+        if exp is None:
+            return None
+        for annotation in exp.annotations.element():
+            if annotation.get("type") != OSP_ANNOTATION_TYPE:
+                continue
+            for node in annotation.iter(f"{{{OSP_NAMESPACE}}}FixedStepAlgorithm"):
+                return float(node.get("baseStepSize"))
+    return None
+
+
+def read_parameter_sets(ssp_path):
+    """Parameter values bound to each component, as read back with pyssp-standard.
+
+    Returns
+    -------
+    dict
+        ``{component: {parameter: value}}``, Reals as float and Integers as int.
+    """
+    from pyssp_standard import SSP, SSV
+
+    out = {}
+    with SSP(Path(ssp_path), mode="r") as ssp:
+        root = ssp.unpacked_path
+        ssd = _open_ssd(root / "SystemStructure.ssd")
+        for element in ssd.system.elements:
+            values = out.setdefault(element.name, {})
+            for binding in element.parameter_bindings or []:
+                for p in SSV(root / binding.source, mode="r").parameters:
+                    cast = float if p["type_name"] == "Real" else int
+                    values[p["name"]] = cast(p["type_value"].parameter["value"])
+    return out
