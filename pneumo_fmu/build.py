@@ -382,7 +382,8 @@ def build_all(out_dir="dist", only_if_needed=False):
     todo = needs_build(out_dir) if only_if_needed else list(FMU_NAMES)
     for name in todo:
         build_fmu(name, out_dir)
-    if todo or not (out_dir / SSP_NAME).is_file():
+    ours = all(bundled_hash(out_dir / f"{name}.fmu") is not None for name in FMU_NAMES)
+    if ours and (todo or not (out_dir / SSP_NAME).is_file()):
         from .ssp import write_ssp
 
         write_ssp(out_dir)  # the SSP package embeds copies of the FMUs

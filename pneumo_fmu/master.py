@@ -249,10 +249,34 @@ class FmuInstance:
                     if self._initialized:
                         self._fmu.terminate()
                 finally:
-                    self._fmu.freeInstance()
+                    self._free()
             self._instantiated = False
         finally:
             self._cleanup_dir()
+
+    def _free(self):
+        """fmi2FreeInstance, then pythonfmu's interpreter hook, then unload the library.
+
+        Each instance has its own extraction, hence its own copy of the library. pythonfmu
+        0.7.0's Linux library cannot really be unloaded (it exports STB_GNU_UNIQUE symbols),
+        and its unload hook ``finalizePythonInterpreter`` then runs at process exit, after
+        the C++ destructor of the object it resets: a use-after-free that can abort the
+        process at exit. Calling the hook now, once this copy has no instance left, is
+        harmless in a Python host (it only releases pythonfmu's helper thread state) and
+        leaves nothing for the exit to do.
+        """
+        fmu = self._fmu
+        try:
+            fmu.fmi2FreeInstance(fmu.component)
+            try:
+                hook = fmu.dll.finalizePythonInterpreter
+            except AttributeError:  # not a pythonfmu binary, or another version
+                hook = None
+            if hook is not None:
+                hook.argtypes, hook.restype = [], None
+                hook()
+        finally:
+            fmu.freeLibrary()
 
     def __enter__(self):
         return self
