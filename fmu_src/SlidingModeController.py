@@ -1,5 +1,10 @@
 """SlidingModeController: static decoupling feedback and sliding-mode laws (33)-(36).
 
+Options beyond the paper (parameters ``pressure_law``, ``discretization``,
+``equivalent_control``, ``differentiator``): super-twisting pressure law, implicit
+(backward-Euler) sign functions, nominal equivalent control, Levant's differentiator. Their
+internal states (super-twisting integral, differentiator estimates) are in the FMU state.
+
 A sampled controller: doStep(t_k, h) samples the inputs set before the call; the outputs
 after the call are u_k, to be held over [t_k, t_k + h).
 """
@@ -12,7 +17,8 @@ class SlidingModeController(TableSlave):
     author = "pneumo-fmu developers"
     description = (
         "Position and pressure sliding-mode controller of an electropneumatic actuator: "
-        "first-order pressure law, twisting or prescribed convergence position law"
+        "first-order or super-twisting pressure law, twisting or prescribed convergence "
+        "position law, explicit or implicit sampling"
     )
     VARIABLES = CONTROLLER_VARIABLES
 

@@ -87,7 +87,9 @@ UNIT_BASE = {
     "J/(kg.K)": {"m": 2, "s": -2, "K": -1},
     "m3/(s.Pa)": {"kg": -1, "m": 4, "s": 1},
     "V": {"kg": 1, "m": 2, "s": -3, "A": -1},
+    "Pa/s2": {"kg": 1, "m": -1, "s": -4},
     "m^(1/2)/s^(3/2)": None,  # fractional exponents have no BaseUnit form in FMI 2.0
+    "m/s^(n+2)": None,  # depends on the differentiator's order n
 }
 
 

@@ -99,6 +99,10 @@ def build_parser():
     env.add_argument("--shell", choices=SHELLS, default=None,
                      help="syntax of the lines (default: sh on Linux, cmd on Windows)")
     env.set_defaults(func=_cmd_env)
+
+    from .compare import add_compare_command
+
+    add_compare_command(sub)
     return parser
 
 

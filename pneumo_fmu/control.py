@@ -29,6 +29,7 @@ previous sample's sign is never used.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 from .params import BenchParameters, ControllerGains, check_range
@@ -37,6 +38,10 @@ from .valve import fit_affine_model
 __all__ = [
     "LAWS",
     "ACCEL_ESTIMATORS",
+    "PRESSURE_LAWS",
+    "DISCRETIZATIONS",
+    "DIFFERENTIATORS",
+    "LEVANT_LAMBDAS",
     "ControllerModel",
     "chamber_volumes",
     "lie_derivatives",
@@ -49,6 +54,13 @@ __all__ = [
     "pressure_law",
     "twisting",
     "prescribed_convergence",
+    "super_twisting",
+    "super_twisting_gains",
+    "implicit_pressure_law",
+    "implicit_super_twisting",
+    "implicit_twisting",
+    "implicit_prescribed_convergence",
+    "levant_differentiator",
     "SlidingModeController",
     "check_gains",
     "estimate_bounds",
@@ -59,6 +71,24 @@ LAWS = {"twisting": 1, "prescribed": 2}
 #: Acceleration estimators: numerical differentiation of the measured velocity (the paper's
 #: way) or the nominal model a = F / M from the measured states (exact only on the ideal plant).
 ACCEL_ESTIMATORS = ("differentiate", "model")
+#: Pressure laws, with their FMU parameter code: first-order sliding mode (33) (the paper's)
+#: or the super-twisting algorithm (continuous control).
+PRESSURE_LAWS = {"smc": 1, "super-twisting": 2}
+#: Discretization of the set-valued sign functions, with their FMU parameter code:
+#: explicit (sgn of the current sample, the paper's) or implicit (backward Euler).
+DISCRETIZATIONS = {"explicit": 1, "implicit": 2}
+#: Estimators of the derivative of the measured velocity, with their FMU parameter code:
+#: filtered backward difference (the paper's) or Levant's robust exact differentiator.
+DIFFERENTIATORS = {"difference": 1, "levant": 2}
+#: Coefficients lambda_0, ..., lambda_n of Levant's differentiator of order n in the
+#: non-recursive form (Levant 2003; Levant and Livne 2018, the list for n = 1, ..., 5).
+LEVANT_LAMBDAS = {
+    1: (1.1, 1.5),
+    2: (1.1, 2.12, 2.0),
+    3: (1.1, 3.06, 4.16, 3.0),
+    4: (1.1, 4.57, 9.30, 10.03, 5.0),
+    5: (1.1, 6.75, 20.26, 32.24, 23.72, 7.0),
+}
 
 
 def sgn(x):
@@ -238,6 +268,286 @@ def prescribed_convergence(s1, s1_dot, alpha, k):
     return -alpha * sgn(s1_dot - g)
 
 
+def _sat(x, bound):
+    """Projection of ``x`` onto [-bound, bound]."""
+    return bound if x > bound else (-bound if x < -bound else x)
+
+
+def super_twisting(s, z, k1, k2, h):
+    """Super-twisting algorithm, explicit (forward-Euler) sampling (S1)-(S2).
+
+    For a sliding variable of relative degree one, s' = d(t) + w with |d'| <= L, the
+    super-twisting algorithm (Levant 1993) is the continuous control
+
+        w = -k1 |s|^(1/2) sgn(s) + z,    z' = -k2 sgn(s)                               (S1)
+
+    sampled here as w_k = -k1 |s_k|^(1/2) sgn(s_k) + z_k, z_(k+1) = z_k - h k2 sgn(s_k)   (S2)
+
+    Parameters
+    ----------
+    s : float
+        Sliding variable at t_k.
+    z : float
+        Integral term at t_k [units of s / s].
+    k1 : float
+        Proportional gain [units of s^(1/2) / s].
+    k2 : float
+        Integral gain [units of s / s2].
+    h : float
+        Sampling period [s].
+
+    Returns
+    -------
+    tuple of float
+        ``(w_k, z_(k+1))``.
+    """
+    return -k1 * math.sqrt(abs(s)) * sgn(s) + z, z - h * k2 * sgn(s)
+
+
+def super_twisting_gains(L, margin=2.0):
+    """Super-twisting gains from a bound L on the derivative of the perturbation.
+
+    Sufficient condition of Levant (1993), "Sliding order and sliding accuracy in sliding
+    mode control", Int. J. Control 58(6), restated with a unit control gain in Levant
+    (1998), "Robust exact differentiation via sliding mode technique", Automatica 34(3),
+    condition (4): for s' = d(t) + w with |d'(t)| <= L, the super-twisting algorithm (S1)
+    makes s = s' = 0 in finite time if
+
+        k2 > L,    k1^2 >= 4 L (k2 + L) / (k2 - L)                                    (S3)
+
+    This function takes k2 = margin L and the smallest k1 of (S3). (Moreno and Osorio
+    2012, "Strict Lyapunov functions for the super-twisting algorithm", IEEE TAC 57(4),
+    give Lyapunov-based conditions that are more conservative; (S3) is the one used here.)
+    A relative error g on the control gain (s' = d + (1 + g) w) is a perturbation of
+    derivative g w': include it in L.
+
+    Parameters
+    ----------
+    L : float
+        Bound on |d'(t)| [units of s / s2], > 0.
+    margin : float
+        k2 / L, > 1.
+
+    Returns
+    -------
+    tuple of float
+        ``(k1, k2)``.
+
+    Examples
+    --------
+    >>> super_twisting_gains(1e6)
+    (3464.1016151377544, 2000000.0)
+    """
+    L = check_range("L_p", L, 0.0)
+    margin = check_range("st_margin", margin, 1.0)
+    k2 = margin * L
+    return math.sqrt(4.0 * L * (k2 + L) / (k2 - L)), k2
+
+
+def implicit_pressure_law(s2, C1, k1, h):
+    """First-order sliding mode (33) with implicit (backward-Euler) sampling [Pa/s].
+
+    Derivation (Acary and Brogliato 2010, "Implicit Euler numerical scheme and
+    chattering-free implementation of sliding mode systems", Syst. Control Lett. 59).
+    After the static feedback s2' = Phi + v2 (30); the known part of the drift is cancelled
+    by A2 (and by -Phi_nom with the equivalent control), so the sampled model predicts
+    s2(k+1) = s2(k) + h v2(k). The implicit law evaluates the set-valued sign at the
+    predicted next sample:
+
+        v2 in -G Sgn(s2 + h v2),   G = C1 + k1                                          (I1)
+
+    The right-hand side is monotone decreasing in v2, so (I1) has the unique solution
+
+        v2 = -G proj_[-1,1](s2 / (h G)) = -proj_[-G,G](s2 / h)                          (I2)
+
+    When |s2| <= h G the multiplier is interior and the predicted s2(k+1) is exactly 0
+    (the discrete-time sliding set); otherwise v2 = -G sgn(s2), the explicit law.
+    """
+    return -_sat(s2 / h, C1 + k1)
+
+
+def implicit_super_twisting(s, z, k1, k2, h):
+    """Super-twisting algorithm with implicit (backward-Euler) sampling.
+
+    Derivation (Brogliato, Polyakov and Efimov 2020, "The implicit discretization of the
+    super-twisting sliding-mode control algorithm", IEEE TAC 65(8)). The backward-Euler
+    discretization of (S1) on the prediction s(k+1) = s(k) + h w(k) is
+
+        s+ = s + h (-k1 |s+|^(1/2) xi + z+),   z+ = z - h k2 xi,   xi in Sgn(s+)       (I3)
+
+    Eliminating z+: s+ + h k1 |s+|^(1/2) xi + h^2 k2 xi = q with q = s + h z. Its unique
+    solution is
+
+        |q| <= h^2 k2:  s+ = 0,  xi = q / (h^2 k2)                                     (I4)
+        otherwise:      xi = sgn(q), s+ = xi r^2 with r > 0 the root of
+                        r^2 + h k1 r - (|q| - h^2 k2) = 0                               (I5)
+
+    and the control held over the sample is w = -k1 |s+|^(1/2) xi + z+ = (s+ - s) / h.
+
+    Parameters
+    ----------
+    s, z, k1, k2, h : float
+        As in :func:`super_twisting`.
+
+    Returns
+    -------
+    tuple of float
+        ``(w_k, z_(k+1), s+)``, s+ the predicted sliding variable at t_(k+1).
+    """
+    q = s + h * z
+    hk2 = h * h * k2
+    if abs(q) <= hk2:
+        xi = q / hk2
+        s_next = 0.0
+    else:
+        xi = sgn(q)
+        hk1 = h * k1
+        r = 0.5 * (math.sqrt(hk1 * hk1 + 4.0 * (abs(q) - hk2)) - hk1)
+        s_next = xi * r * r
+    z_next = z - h * k2 * xi
+    return (s_next - s) / h, z_next, s_next
+
+
+def implicit_twisting(s1, s1_dot, lambda_m, lambda_M, h):
+    """Twisting algorithm (34) with implicit (backward-Euler) sampling [m/s3].
+
+    Derivation (Huber, Acary, Brogliato and Plestan 2016, "Implicit discrete-time
+    twisting controller without numerical chattering: analysis and experimental results",
+    Control Eng. Pract. 46, on an electropneumatic actuator). Write (34) as
+    v1 in -r1 Sgn(s1) - r2 Sgn(s1') with r1 = (lambda_M + lambda_m) / 2,
+    r2 = (lambda_M - lambda_m) / 2 (r1 > r2 > 0). After the static feedback s1'' = alpha + v1
+    (29); the backward-Euler prediction of the double integrator is
+
+        s1'+ = s1' + h v1,   s1+ = s1 + h s1'+ = s1 + h s1' + h^2 v1                   (I6)
+
+    and the implicit law evaluates both signs at the prediction:
+
+        0 in v1 + r1 Sgn(s1 + h s1' + h^2 v1) + r2 Sgn(s1' + h v1)                      (I7)
+
+    The right-hand side is a strictly increasing set-valued function of v1, so (I7) has
+    exactly one solution: either one of the breakpoints v1 = -(s1 + h s1') / h^2 (the
+    predicted s1+ is 0, first multiplier interior) or v1 = -s1' / h (the predicted s1'+ is
+    0), or a vertex -(r1 sgn(s1+) + r2 sgn(s1'+)) with consistent signs: the explicit
+    values lambda_m, lambda_M. The origin s1 = s1' = 0 of (I6) is reached in a finite number
+    of samples and then kept with v1 = 0.
+    """
+    r1 = 0.5 * (lambda_M + lambda_m)
+    r2 = 0.5 * (lambda_M - lambda_m)
+    return _monotone_root(((s1 + h * s1_dot, h * h, r1), (s1_dot, h, r2)))
+
+
+def _monotone_root(terms):
+    """Unique w with 0 in w + sum_i c_i Sgn(a_i + b_i w), for b_i > 0 and c_i > 0.
+
+    ``terms`` is a sequence of ``(a_i, b_i, c_i)``. The set-valued function is strictly
+    increasing: its root is a breakpoint -a_i / b_i (multiplier i interior) or lies where
+    every sign is fixed.
+    """
+    best, gap = 0.0, math.inf
+    for j, (a_j, b_j, _) in enumerate(terms):
+        p = -a_j / b_j
+        lo = hi = p
+        for i, (a, b, c) in enumerate(terms):
+            x = 0.0 if i == j else a + b * p
+            if x > 0.0:
+                lo += c
+                hi += c
+            elif x < 0.0:
+                lo -= c
+                hi -= c
+            else:
+                lo -= c
+                hi += c
+        if lo <= 0.0 <= hi:
+            return p
+        miss = lo if lo > 0.0 else -hi
+        if miss < gap:  # kept for rounding at a breakpoint
+            best, gap = p, miss
+    for signs in itertools.product((1.0, -1.0), repeat=len(terms)):
+        w = -sum(s * c for s, (_, _, c) in zip(signs, terms, strict=True))
+        if all(sgn(a + b * w) == s for s, (a, b, _) in zip(signs, terms, strict=True)):
+            return w
+    return best
+
+
+def implicit_prescribed_convergence(s1, s1_dot, alpha, k, h):
+    """Prescribed convergence law (35)-(36) with implicit (backward-Euler) sampling [m/s3].
+
+    Derivation. With the prediction (I6), the implicit law is
+
+        v1 in -alpha Sgn(s1'+ - g(s1+)),   g(s) = -k |s|^(1/2) sgn(s)                   (I8)
+
+    sigma(v1) = s1'+ - g(s1+) is continuous and strictly increasing in v1 (s1+ and s1'+
+    increase with v1, g decreases), so the solution of (I8) is the projection
+    v1 = proj_[-alpha, alpha](v0) of the root v0 of sigma. Since s1'+ = (s1+ - s1) / h,
+    sigma = 0 reads s1+ + h k |s1+|^(1/2) sgn(s1+) = s1, whence
+
+        s1+ = sgn(s1) r^2,  r = (sqrt(h^2 k^2 + 4 |s1|) - h k) / 2,
+        v0 = (s1'+ - s1') / h  with  s1'+ = -k r sgn(s1)                               (I9)
+
+    When |v0| <= alpha the prediction lands exactly on the discrete prescribed curve
+    s1'+ = g(s1+), and |s1+| = r^2 < |s1| with |s1+| ~ s1^2 / (h k)^2 near 0: s1 vanishes
+    to rounding in a few samples.
+    """
+    hk = h * k
+    r = 0.5 * (math.sqrt(hk * hk + 4.0 * abs(s1)) - hk)
+    v0 = (-k * r * sgn(s1) - s1_dot) / h
+    return _sat(v0, alpha)
+
+
+def levant_differentiator(z, f, L, h, known=0.0):
+    """One sample of Levant's arbitrary-order robust exact differentiator, discretized.
+
+    The homogeneous discrete differentiator of Livne and Levant (2014), "Proper
+    discretization of homogeneous differentiators", Automatica 50(8), in the
+    non-recursive form of Levant (2003), "Higher-order sliding modes, differentiation
+    and output-feedback control", Int. J. Control 76(9/10). For a signal f whose n-th
+    derivative has Lipschitz constant L, with e = z_0 - f and i = 0, ..., n:
+
+        z_i(k+1) = z_i + h (-lambda_(n-i) L^((i+1)/(n+1)) |e|^((n-i)/(n+1)) sgn(e)
+                   + z_(i+1)) + sum_(j=i+2..n) h^(j-i) / (j-i)! z_j                    (D1)
+
+    with z_(n+1) = 0 (and the known part of f' added to the z_0 row: z_i then estimates
+    the i-th derivative of f minus the known part's (i-1)-th). The Taylor terms make the
+    discrete scheme exact on polynomials of degree n and keep the asymptotic accuracy
+    |z_i - f^(i)| = O(h^(n+1-i)) without noise, O(eps^((n+1-i)/(n+1))) with noise eps.
+
+    Parameters
+    ----------
+    z : list of float
+        ``[z_0, ..., z_n]``, the estimates of f, f', ..., f^(n) at t_k (not modified).
+    f : float
+        Sample of the signal at t_k.
+    L : float
+        Lipschitz constant of f^(n) (filtering constant) [units of f / s^(n+1)].
+    h : float
+        Time since the previous sample [s].
+    known : float
+        Known part of f' [units of f / s] (0: pure differentiator).
+
+    Returns
+    -------
+    list of float
+        The estimates at t_(k+1).
+    """
+    n = len(z) - 1
+    lam = LEVANT_LAMBDAS[n]
+    e = z[0] - f
+    se = sgn(e)
+    ae = abs(e)
+    out = []
+    for i in range(n + 1):
+        corr = lam[n - i] * L ** ((i + 1) / (n + 1)) * ae ** ((n - i) / (n + 1)) * se
+        nxt = z[i + 1] if i < n else 0.0
+        zi = z[i] + h * (nxt - corr + (known if i == 0 else 0.0))
+        fact = 1.0
+        for j in range(i + 2, n + 1):
+            fact *= j - i
+            zi += h ** (j - i) / fact * z[j]
+        out.append(zi)
+    return out
+
+
 class SlidingModeController:
     """Sampled sliding-mode position and pressure controller (paper, section III).
 
@@ -251,29 +561,63 @@ class SlidingModeController:
     Ts : float
         Sampling period [s].
     accel : {"differentiate", "model"}
-        Acceleration estimate: backward difference of the measured velocity, low-pass
-        filtered with ``gains.tau_a`` (the paper's way), or the nominal model F / M
-        from the measured states. The model-based estimate is exact on the ideal plant
-        but biased by any unmodelled force (Coulomb friction, mass error).
+        Acceleration estimate: derivative of the measured velocity (by ``differentiator``),
+        or the nominal model F / M from the measured states. The model-based estimate is
+        exact on the ideal plant but biased by any unmodelled force (Coulomb friction, mass
+        error); with ``differentiator="levant"`` the differentiator estimates that bias
+        (the model is the known part of v', as in the sliding-mode observer of Davila,
+        Fridman and Levant 2005, IEEE TAC 50(11)).
+    pressure_law : {"smc", "super-twisting"}
+        First-order sliding mode (33) (the paper's) or the super-twisting algorithm (S1),
+        a continuous control with gains from ``gains.L_p`` by (S3).
+    discretization : {"explicit", "implicit"}
+        Sampling of the sign functions of every law: explicit (the paper's) or implicit,
+        backward Euler (I1)-(I9).
+    equivalent_control : bool
+        Add the nominal equivalent control: v1 = -alpha_nom + w1, v2 = -Phi_nom + w2 with
+        alpha (23) and Phi (24) of the fitted model, so that the switching parts w1, w2
+        only cover the residual alpha - alpha_nom, Phi - Phi_nom.
+    differentiator : {"difference", "levant"}
+        Derivative of the measured velocity: backward difference low-passed with
+        ``gains.tau_a`` (the paper's), or Levant's robust exact differentiator (D1) of
+        order ``gains.diff_order`` and filtering constant ``gains.L_a``, whose estimate
+        z_0 of the velocity then replaces the measured velocity in s1, s1' and the
+        feedback (z_1 is the acceleration).
 
     Notes
     -----
     :meth:`step` is the controller's whole sampled behaviour: given the samples at t_k it
-    returns u_k, held by the plant over [t_k, t_k + Ts).
+    returns u_k, held by the plant over [t_k, t_k + Ts). The defaults are the paper's
+    controller, computed exactly as before these options existed.
     """
 
-    def __init__(self, law="twisting", gains=None, model=None, Ts=1e-3, accel="differentiate"):
+    def __init__(self, law="twisting", gains=None, model=None, Ts=1e-3, accel="differentiate",
+                 pressure_law="smc", discretization="explicit", equivalent_control=False,
+                 differentiator="difference"):
         if law not in LAWS:
             raise ValueError(f"law {law!r} is not one of {', '.join(LAWS)}")
         if accel not in ACCEL_ESTIMATORS:
             raise ValueError(
                 f"acceleration estimator {accel!r} is not one of {', '.join(ACCEL_ESTIMATORS)}"
             )
+        _check_option("pressure law", pressure_law, PRESSURE_LAWS)
+        _check_option("discretization", discretization, DISCRETIZATIONS)
+        _check_option("differentiator", differentiator, DIFFERENTIATORS)
+        if not isinstance(equivalent_control, bool):
+            raise ValueError(f"equivalent_control = {equivalent_control!r} is not a bool")
         self.law = law
         self.gains = ControllerGains() if gains is None else gains
         self.model = ControllerModel() if model is None else model
         self.Ts = check_range("Ts", Ts, 0.0, 0.1)
         self.accel = accel
+        self.pressure_law = pressure_law
+        self.discretization = discretization
+        self.equivalent_control = equivalent_control
+        self.differentiator = differentiator
+        self.st_gains = super_twisting_gains(self.gains.L_p, self.gains.st_margin)
+        #: True when every option is the paper's: :meth:`step` then runs the paper's code
+        self.paper = (pressure_law == "smc" and discretization == "explicit"
+                      and not equivalent_control and differentiator == "difference")
         self.reset()
 
     def reset(self):
@@ -282,6 +626,11 @@ class SlidingModeController:
         self.a_est = 0.0
         self.started = False
         self.outputs = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        #: integral term z of the super-twisting pressure law [Pa/s]
+        self.z_st = 0.0
+        #: estimates z_0..z_n of Levant's differentiator (v, a, ...)
+        self.z_diff = [0.0] * (int(self.gains.diff_order) + 1)
+        self.v_est = 0.0
 
     def get_state(self):
         """Internal state as JSON-serialisable plain data."""
@@ -290,6 +639,8 @@ class SlidingModeController:
             "a_est": float(self.a_est),
             "started": bool(self.started),
             "outputs": [float(v) for v in self.outputs],
+            "z_st": float(self.z_st),
+            "z_diff": [float(v) for v in self.z_diff],
         }
 
     def set_state(self, state):
@@ -298,9 +649,24 @@ class SlidingModeController:
         self.a_est = float(state["a_est"])
         self.started = bool(state["started"])
         self.outputs = tuple(float(v) for v in state["outputs"])
+        self.z_st = float(state.get("z_st", 0.0))
+        if "z_diff" in state:
+            self.z_diff = [float(v) for v in state["z_diff"]]
 
     def _estimate_acceleration(self, y, v, p_P, p_N, dt):
         cm = self.model
+        if self.differentiator == "levant":
+            known = 0.0
+            if self.accel == "model":
+                known = (cm.S_P * p_P - cm.S_N * p_N - cm.b * v - cm.F_ext) / cm.M
+            if not self.started:
+                self.z_diff = [v] + [0.0] * (len(self.z_diff) - 1)
+                self.started = True
+            a = known + self.z_diff[1]
+            self.v_est = self.z_diff[0]
+            self.z_diff = levant_differentiator(self.z_diff, v, self.gains.L_a, dt, known)
+            self.a_est = a
+            return a
         if self.accel == "model":
             return (cm.S_P * p_P - cm.S_N * p_N - cm.b * v - cm.F_ext) / cm.M
         if not self.started:
@@ -325,13 +691,15 @@ class SlidingModeController:
             ``(y_d, v_d, a_d, j_d, p_Pd, dp_Pd)`` at t_k.
         dt : float, optional
             Time since the previous sample [s] (default: ``Ts``), used by the velocity
-            differentiator.
+            differentiator; also the hold period of the implicit laws' prediction.
 
         Returns
         -------
         tuple of float
             ``(u_P [V], u_N [V], s1 [m/s], s1_dot [m/s2], s2 [Pa], a_est [m/s2])``.
         """
+        if not self.paper:
+            return self._step_options(meas, ref, self.Ts if dt is None else dt)
         y, v, p_P, p_N = meas[0], meas[1], meas[2], meas[3]
         g = self.gains
         cm = self.model
@@ -352,6 +720,64 @@ class SlidingModeController:
         u_N = u_max if u_N > u_max else (-u_max if u_N < -u_max else u_N)
         self.outputs = (u_P, u_N, s1, s1_dot, s2, a)
         return self.outputs
+
+    def switching_parts(self, s1, s1_dot, s2, h):
+        """Switching parts ``(w1 [m/s3], w2 [Pa/s], z_next [Pa/s])`` of the selected laws.
+
+        Pure in the controller's state: ``z_next`` is the super-twisting integral term for
+        the next sample (unchanged with the first-order pressure law).
+        """
+        g = self.gains
+        implicit = self.discretization == "implicit"
+        if self.law == "twisting":
+            w1 = (implicit_twisting(s1, s1_dot, g.lambda_m, g.lambda_M, h) if implicit
+                  else twisting(s1, s1_dot, g.lambda_m, g.lambda_M))
+        else:
+            w1 = (implicit_prescribed_convergence(s1, s1_dot, g.alpha, g.k, h) if implicit
+                  else prescribed_convergence(s1, s1_dot, g.alpha, g.k))
+        z_next = self.z_st
+        if self.pressure_law == "smc":
+            w2 = implicit_pressure_law(s2, g.C1, g.k1, h) if implicit else pressure_law(
+                s2, g.C1, g.k1)
+        else:
+            k1s, k2s = self.st_gains
+            if implicit:
+                w2, z_next, _ = implicit_super_twisting(s2, self.z_st, k1s, k2s, h)
+            else:
+                w2, z_next = super_twisting(s2, self.z_st, k1s, k2s, h)
+        return w1, w2, z_next
+
+    def _step_options(self, meas, ref, h):
+        y, v, p_P, p_N = meas[0], meas[1], meas[2], meas[3]
+        g = self.gains
+        cm = self.model
+        a = self._estimate_acceleration(y, v, p_P, p_N, h)
+        if self.differentiator == "levant":
+            v = self.v_est  # the differentiator's z_0: the velocity, filtered
+        lam = g.lambda_
+        s1 = lam * (y - ref[0]) + (v - ref[1])
+        s1_dot = lam * (v - ref[1]) + (a - ref[2])
+        s2 = p_P - ref[4]
+        w1, w2, z_next = self.switching_parts(s1, s1_dot, s2, h)
+        if self.equivalent_control:
+            w1 -= alpha_term(y, v, p_P, p_N, cm)
+            w2 -= Phi_term(y, p_P, cm)
+        A1, A2 = feedback_A(y, v, a, p_P, p_N, ref, lam, cm)
+        u_P, u_N = decouple(A1 + w1, A2 + w2, y, p_P, p_N, cm)
+        u_max = cm.u_max
+        if self.pressure_law == "super-twisting" and abs(u_P) >= u_max and (
+                (z_next - self.z_st) * u_P > 0.0):
+            z_next = self.z_st  # anti-windup: no integration further into the saturation
+        self.z_st = z_next
+        u_P = u_max if u_P > u_max else (-u_max if u_P < -u_max else u_P)
+        u_N = u_max if u_N > u_max else (-u_max if u_N < -u_max else u_N)
+        self.outputs = (u_P, u_N, s1, s1_dot, s2, a)
+        return self.outputs
+
+
+def _check_option(what, value, table):
+    if value not in table:
+        raise ValueError(f"{what} {value!r} is not one of {', '.join(table)}")
 
 
 def check_gains(gains, C0, C1, k_m=1.0, k_M=1.0):
@@ -376,7 +802,9 @@ def check_gains(gains, C0, C1, k_m=1.0, k_M=1.0):
         ``twisting_16``: lambda_M > lambda_m > C0 / k_m; ``twisting_17``:
         k_m lambda_M - C0 > k_M lambda_m + C0; ``prescribed_19``: alpha > (C0 + k^2/2) / k_m
         (with |g' g| = k^2/2, the bound of (18)); ``pressure_33``: C1 + k1 > C1 (the
-        gain's bound covers the actual one); each a bool, with the bounds used.
+        gain's bound covers the actual one); ``super_twisting_S3``: the super-twisting
+        gains made from ``gains.L_p`` satisfy (S3) for the bound L_p; each a bool, with the
+        bounds used.
     """
     C_g = gains.k**2 / 2.0
     return {
@@ -387,7 +815,15 @@ def check_gains(gains, C0, C1, k_m=1.0, k_M=1.0):
         "twisting_17": bool(k_m * gains.lambda_M - C0 > k_M * gains.lambda_m + C0),
         "prescribed_19": bool(gains.alpha > (C0 + C_g) / k_m),
         "pressure_33": bool(gains.C1 + gains.k1 > C1 and gains.C1 >= C1),
+        # Levant's condition (S3) for the super-twisting gains made from gains.L_p
+        "super_twisting_S3": _st_condition(super_twisting_gains(gains.L_p, gains.st_margin),
+                                           gains.L_p),
     }
+
+
+def _st_condition(k, L):
+    k1, k2 = k
+    return bool(k2 > L and k1 * k1 >= 4.0 * L * (k2 + L) / (k2 - L) * (1.0 - 1e-12))
 
 
 def estimate_bounds(data, model=None):

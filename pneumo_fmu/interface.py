@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Any
 
-from .control import ACCEL_ESTIMATORS, LAWS
+from .control import ACCEL_ESTIMATORS, DIFFERENTIATORS, DISCRETIZATIONS, LAWS, PRESSURE_LAWS
 from .params import BenchParameters, ControllerGains, RealisticEffects, SensorParameters
 from .plant import equilibrium_p_N
 from .reference import SCENARIOS, TrajectoryParameters
@@ -203,6 +203,11 @@ _GAIN_ROWS = (
     ("C1", "C1", "Pa/s", "Bound on the pressure-loop perturbation, eq. 32"),
     ("k1", "k1", "Pa/s", "Margin of the pressure law v2 = -(C1 + k1) sgn(s2), eq. 33"),
     ("tau_a", "tau_a", "s", "Time constant of the filter on the differentiated velocity"),
+    ("st_margin", "st_margin", "1", "Super-twisting integral gain k2 as a multiple of L_p (> 1)"),
+    ("L_p", "L_p", "Pa/s2", "Bound on the derivative of the pressure-loop perturbation, from "
+     "which the super-twisting gains follow"),
+    ("L_a", "L_a", "m/s^(n+2)", "Filtering constant of Levant's differentiator of order n "
+     "(diff_order) of the velocity"),
 )
 
 CONTROLLER_VARIABLES = (
@@ -210,8 +215,20 @@ CONTROLLER_VARIABLES = (
         "convergence law (35)-(36)", 1, 1, 2, type="Integer"),
     Var("accel", "parameter", "fixed", "", "Acceleration estimate: 1 = differentiate the "
         "measured velocity, 2 = nominal model F/M", 1, 1, 2, type="Integer"),
+    Var("pressure_law", "parameter", "fixed", "", "Pressure law: 1 = first-order sliding mode "
+        "(33), 2 = super-twisting", PRESSURE_LAWS["smc"], 1, 2, type="Integer"),
+    Var("discretization", "parameter", "fixed", "", "Sampling of the sign functions: "
+        "1 = explicit, 2 = implicit (backward Euler)", DISCRETIZATIONS["explicit"], 1, 2,
+        type="Integer"),
+    Var("equivalent_control", "parameter", "fixed", "", "1 = compensate the nominal alpha (23) "
+        "and Phi (24), 0 = not (paper)", 0, 0, 1, type="Integer"),
+    Var("differentiator", "parameter", "fixed", "", "Derivative of the measured velocity: "
+        "1 = filtered difference, 2 = Levant's robust exact differentiator",
+        DIFFERENTIATORS["difference"], 1, 2, type="Integer"),
     *(Var(name, "parameter", "tunable", unit, desc, _GAINS[fld], 0.0, _INF, field=fld)
       for name, fld, unit, desc in _GAIN_ROWS),
+    Var("diff_order", "parameter", "fixed", "", "Order of Levant's differentiator (1 to 5)",
+        _GAINS["diff_order"], 1, 5, type="Integer"),
     *_bench_params("nominal.", "Controller's nominal model: "),
     Var("y", "input", "continuous", "m", "Measured position", -0.125),
     Var("v", "input", "continuous", "m/s", "Measured velocity", 0.0),
@@ -311,7 +328,11 @@ def start_values(config):
     plant.update(y0=y0, v0=v0, p_P0=p_P0, p_N0=p_N0)
     nominal = {"nominal." + k: v for k, v in config.nominal.as_dict().items()}
     ctrl = _params_of(CONTROLLER_VARIABLES, [config.gains.as_dict()])
-    ctrl.update(nominal, law=LAWS[config.law], accel=ACCEL_CODES[config.accel])
+    ctrl.update(nominal, law=LAWS[config.law], accel=ACCEL_CODES[config.accel],
+                pressure_law=PRESSURE_LAWS[config.pressure_law],
+                discretization=DISCRETIZATIONS[config.discretization],
+                equivalent_control=int(bool(config.equivalent_control)),
+                differentiator=DIFFERENTIATORS[config.differentiator])
     tp = config.trajectory_params().as_dict()
     tp["scenario"] = SCENARIO_CODES[tp["scenario"]]
     traj = _params_of(TRAJECTORY_VARIABLES, [tp])
@@ -323,6 +344,10 @@ _VALVE_BY_CODE = {code: name for name, code in VALVE_MODELS.items()}
 _SCENARIO_BY_CODE = {code: name for name, code in SCENARIO_CODES.items()}
 _LAW_BY_CODE = {code: name for name, code in LAWS.items()}
 _ACCEL_BY_CODE = {code: name for name, code in ACCEL_CODES.items()}
+_PRESSURE_BY_CODE = {code: name for name, code in PRESSURE_LAWS.items()}
+_DISCRETIZATION_BY_CODE = {code: name for name, code in DISCRETIZATIONS.items()}
+_DIFFERENTIATOR_BY_CODE = {code: name for name, code in DIFFERENTIATORS.items()}
+_BOOL_BY_CODE = {0: False, 1: True}
 
 
 def _pick(params, cls):
@@ -377,6 +402,13 @@ def build_controller(params, Ts):
         model=ControllerModel(nominal),
         Ts=Ts,
         accel=_code(_ACCEL_BY_CODE, params["accel"], "accel"),
+        pressure_law=_code(_PRESSURE_BY_CODE, params.get("pressure_law", 1), "pressure_law"),
+        discretization=_code(_DISCRETIZATION_BY_CODE, params.get("discretization", 1),
+                             "discretization"),
+        equivalent_control=_code(_BOOL_BY_CODE, params.get("equivalent_control", 0),
+                                 "equivalent_control"),
+        differentiator=_code(_DIFFERENTIATOR_BY_CODE, params.get("differentiator", 1),
+                             "differentiator"),
     )
 
 

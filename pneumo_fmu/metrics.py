@@ -8,7 +8,14 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["REACH_TOLERANCE", "METRIC_UNITS", "compute_metrics", "reaching_time"]
+__all__ = [
+    "REACH_TOLERANCE",
+    "METRIC_UNITS",
+    "EXTRA_METRIC_UNITS",
+    "compute_metrics",
+    "reaching_time",
+    "rms_position_error",
+]
 
 #: Band of the convergence metric [m].
 REACH_TOLERANCE = 0.5e-3
@@ -23,6 +30,9 @@ METRIC_UNITS = {
     "air_g": "g",
     "reaching_time_s": "s",
 }
+
+#: Metrics computed on request only (not part of :func:`compute_metrics`), with their units.
+EXTRA_METRIC_UNITS = {"rms_pos_error_mm": "mm"}
 
 
 def reaching_time(t, err, tol=REACH_TOLERANCE):
@@ -90,3 +100,20 @@ def compute_metrics(data, dwell_intervals, scenario="tracking"):
     if scenario == "convergence":
         out["reaching_time_s"] = reaching_time(t, np.asarray(data["y"]) - np.asarray(data["y_d"]))
     return out
+
+
+def rms_position_error(data):
+    """Root mean square of the position error over the run [mm].
+
+    sqrt(mean((y - y_d)^2)) over the samples of the run (uniform sampling), in mm.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> d = np.array([(0.0, 1e-3, 0.0), (1.0, -1e-3, 0.0)],
+    ...              dtype=[("time", float), ("y", float), ("y_d", float)])
+    >>> round(rms_position_error(d), 12)
+    1.0
+    """
+    err = np.asarray(data["y"], dtype=float) - np.asarray(data["y_d"], dtype=float)
+    return float(np.sqrt(np.mean(err * err)) * 1e3)

@@ -305,6 +305,17 @@ class ControllerGains(_Validated):
     tau_a : float
         Time constant of the first-order filter on the differentiated velocity [s]
         (0: raw backward difference).
+    L_p : float
+        Bound on the time derivative of the pressure-loop perturbation [Pa/s2], from which
+        the super-twisting gains follow (``control.super_twisting_gains``, condition S3).
+    st_margin : float
+        Ratio k2 / L_p of the super-twisting integral gain to that bound [-], > 1.
+    L_a : float
+        Filtering constant of Levant's differentiator of the measured velocity: Lipschitz
+        constant of its highest estimated derivative [m/s^(n+2)] for order n (jerk rate
+        for n = 2, jerk for n = 1).
+    diff_order : int
+        Order n of Levant's differentiator, in 1..5 (it estimates v, a, ..., v^(n)).
     """
 
     lambda_: float = 20.0
@@ -315,6 +326,10 @@ class ControllerGains(_Validated):
     C1: float = 1.0e5
     k1: float = 1.0e5
     tau_a: float = 2e-3
+    L_p: float = 1.0e5
+    st_margin: float = 2.0
+    L_a: float = 1.0e4
+    diff_order: int = 2
 
     def __post_init__(self):
         for name in ("lambda_", "lambda_m", "lambda_M", "alpha", "k"):
@@ -322,6 +337,13 @@ class ControllerGains(_Validated):
         check_range("C1", self.C1, 0.0, low_open=False)
         check_range("k1", self.k1, 0.0)
         check_range("tau_a", self.tau_a, 0.0, low_open=False)
+        check_range("L_p", self.L_p, 0.0)
+        check_range("st_margin", self.st_margin, 1.0)
+        check_range("L_a", self.L_a, 0.0)
+        check_range("diff_order", self.diff_order, 1, 5, low_open=False)
+        if self.diff_order != int(self.diff_order):
+            raise ValueError(f"parameter diff_order = {self.diff_order!r} is not an integer in "
+                             "[1, 5]")
         if not self.lambda_M > self.lambda_m:
             raise ValueError(
                 f"parameter lambda_M = {self.lambda_M!r} must exceed lambda_m = {self.lambda_m!r}"

@@ -14,7 +14,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .control import LAWS, ControllerModel, SlidingModeController
+from .control import (
+    DIFFERENTIATORS,
+    DISCRETIZATIONS,
+    LAWS,
+    PRESSURE_LAWS,
+    ControllerModel,
+    SlidingModeController,
+)
 from .metrics import compute_metrics
 from .params import (
     PLANT_FIDELITIES,
@@ -86,6 +93,14 @@ class SimulationConfig:
     y0 : float, optional
         Initial position [m]; default: on the reference (tracking) or the paper's
         starting point (convergence).
+    pressure_law : {"smc", "super-twisting"}
+        Pressure law of the controller (default: the paper's first-order law (33)).
+    discretization : {"explicit", "implicit"}
+        Sampling of the controller's sign functions (default: explicit, the paper's).
+    equivalent_control : bool
+        Compensate the nominal alpha (23) and Phi (24) (default: False, the paper's).
+    differentiator : {"difference", "levant"}
+        Derivative of the measured velocity (default: filtered difference, the paper's).
     """
 
     law: str = "twisting"
@@ -101,10 +116,19 @@ class SimulationConfig:
     trajectory: TrajectoryParameters | None = None
     accel: str = "differentiate"
     y0: float | None = None
+    pressure_law: str = "smc"
+    discretization: str = "explicit"
+    equivalent_control: bool = False
+    differentiator: str = "difference"
 
     def __post_init__(self):
         if self.law not in LAWS:
             raise ValueError(f"law {self.law!r} is not one of {', '.join(LAWS)}")
+        for what, value, table in (("pressure law", self.pressure_law, PRESSURE_LAWS),
+                                   ("discretization", self.discretization, DISCRETIZATIONS),
+                                   ("differentiator", self.differentiator, DIFFERENTIATORS)):
+            if value not in table:
+                raise ValueError(f"{what} {value!r} is not one of {', '.join(table)}")
         if self.scenario not in SCENARIOS:
             raise ValueError(f"scenario {self.scenario!r} is not one of {', '.join(SCENARIOS)}")
         if self.plant not in PLANT_FIDELITIES:
@@ -166,7 +190,9 @@ class SimulationConfig:
     def make_controller(self, model=None):
         """A :class:`SlidingModeController` for this run."""
         return SlidingModeController(
-            self.law, self.gains, model or self.controller_model(), self.Ts, self.accel
+            self.law, self.gains, model or self.controller_model(), self.Ts, self.accel,
+            pressure_law=self.pressure_law, discretization=self.discretization,
+            equivalent_control=bool(self.equivalent_control), differentiator=self.differentiator,
         )
 
 
