@@ -5,8 +5,9 @@ reference engine, the FMU engine in Gauss-Seidel and in Jacobi coupling, and lib
 same FMUs (where libcosimpy is installed). For each: the median wall time of ``--runs`` runs,
 the real-time factor (simulated seconds per wall second), the ratio to the reference engine
 and the peak memory of the run (tracemalloc). Then the controller FMU's doStep latency
-(median and p99) and the scale test: a 600 s run streamed to CSV, its per-step cost against
-the 8 s run and the peak RSS of the process that ran it. The figures are printed as a
+(median and p99) and the scale test: a 600 s run streamed to CSV with every variable recorded
+at Ts, its per-step cost against the 8 s run streamed the same way, and the peak RSS of the
+process that ran them. The figures are printed as a
 table and written as JSON.
 """
 
@@ -70,27 +71,44 @@ def controller_latency(fmu_dir, n_steps=8000):
     return float(np.median(lat)), float(np.percentile(lat, 99))
 
 
-def _long_run(fmu_dir, stop_time):
-    """Child process of :func:`scale_test`: prints wall time, size and peak RSS as JSON."""
+def _streamed(fmu_dir, stop_time, tmp):
     config = SimulationConfig(stop_time=stop_time)
+    start = time.perf_counter()
+    co_simulate(config, fmu_dir, stream=Path(tmp) / f"run_{stop_time:g}.csv")
+    wall = time.perf_counter() - start
+    size = (Path(tmp) / f"run_{stop_time:g}.csv").stat().st_size / 2**20
+    return wall, config.n_steps, size
+
+
+def _long_run(fmu_dir, stop_time):
+    """Child process of :func:`scale_test`: the 8 s and the long run, both streamed to CSV
+    with every variable recorded at Ts; prints their figures and the peak RSS as JSON."""
     with tempfile.TemporaryDirectory() as tmp:
-        start = time.perf_counter()
-        co_simulate(config, fmu_dir, stream=Path(tmp) / "long.csv")
-        wall = time.perf_counter() - start
-        size = (Path(tmp) / "long.csv").stat().st_size / 2**20
+        # the fixed cost of a run (extract, instantiate, initialise, close): a 2-step run
+        setup = statistics.median(_streamed(fmu_dir, 2 * SCENARIO.Ts, tmp)[0] for _ in range(3))
+        short = [_streamed(fmu_dir, SCENARIO.duration, tmp) for _ in range(3)]
+        wall_s, n_s, _ = sorted(short)[1]  # median of 3
+        wall, n, size = _streamed(fmu_dir, stop_time, tmp)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(json.dumps({"wall": wall, "n_steps": config.n_steps, "size": size, "rss": rss}))
+    print(json.dumps({"wall": wall, "n_steps": n, "size": size, "rss": rss, "setup": setup,
+                      "per_step": (wall - setup) / n * 1e6,
+                      "per_step_short": (wall_s - setup) / n_s * 1e6}))
 
 
 def scale_test(fmu_dir, stop_time=600.0):
-    """A long run streamed to CSV, in a fresh process: per-step cost [us], peak RSS [MiB]."""
+    """Long run against the 8 s run, both streamed, in a fresh process.
+
+    Returns per-step cost of the long run and of the 8 s run [us], the peak RSS of the
+    process [MiB], the long run's wall time [s] and file size [MiB].
+    """
     import subprocess
 
     out = subprocess.run(
         [sys.executable, __file__, "--child-long", str(stop_time), "--fmu-dir", str(fmu_dir)],
         capture_output=True, text=True, check=True)
     res = json.loads(out.stdout.strip().splitlines()[-1])
-    return res["wall"] / res["n_steps"] * 1e6, res["rss"], res["wall"], res["size"]
+    return (res["per_step"], res["per_step_short"], res["rss"], res["wall"], res["size"],
+            res["setup"])
 
 
 def main(argv=None):
@@ -133,8 +151,8 @@ def main(argv=None):
         for row in rows.values():
             row["ratio_to_reference"] = row["median_wall_s"] / ref
         median_us, p99_us = controller_latency(fmu_dir)
-        per_step_8 = rows["fmu gauss-seidel"]["median_wall_s"] / SCENARIO.n_steps * 1e6
-        per_step_long, peak_long, wall_long, size_long = scale_test(fmu_dir, args.long)
+        per_step_long, per_step_8, peak_long, wall_long, size_long, setup = scale_test(
+            fmu_dir, args.long)
 
     print(f"pneumo-fmu benchmark: {sim_time:g} s tracking scenario, realistic plant, "
           f"Ts = {SCENARIO.Ts * 1e3:g} ms, median of {args.runs} runs "
@@ -148,8 +166,9 @@ def main(argv=None):
         print(f"master (jacobi) vs libcosim on the same FMUs: {speedup:.1f} x faster")
     print(f"controller doStep latency: median {median_us:.1f} us, p99 {p99_us:.1f} us")
     print(f"{args.long:g} s run streamed to CSV ({size_long:.0f} MiB): {wall_long:.1f} s, "
-          f"{per_step_long:.1f} us/step vs {per_step_8:.1f} us/step at 8 s "
-          f"({100 * (per_step_long / per_step_8 - 1):+.1f} %), peak RSS of that process "
+          f"{per_step_long:.1f} us/step vs {per_step_8:.1f} us/step for the 8 s run streamed "
+          f"({100 * (per_step_long / per_step_8 - 1):+.1f} %; per step after the fixed "
+          f"{setup:.2f} s of loading and initialising), peak RSS of that process "
           f"{peak_long:.0f} MiB")
     max_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"process peak RSS: {max_rss:.0f} MiB")
@@ -158,6 +177,7 @@ def main(argv=None):
         "controller_doStep_us": {"median": median_us, "p99": p99_us},
         "long_run": {"stop_time_s": args.long, "wall_s": wall_long,
                      "per_step_us": per_step_long, "per_step_us_8s": per_step_8,
+                     "fixed_cost_s": setup,
                      "peak_rss_MiB": peak_long},
         "process_peak_rss_MiB": max_rss,
     }
