@@ -101,8 +101,10 @@ def build_parser():
     env.set_defaults(func=_cmd_env)
 
     from .compare import add_compare_command
+    from .sweep import add_sweep_commands
 
     add_compare_command(sub)
+    add_sweep_commands(sub)
     return parser
 
 

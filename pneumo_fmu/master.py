@@ -311,9 +311,7 @@ class _IO:
         self._in_at, self._out_at = in_at, out_at
         self.vr_in = (fmi2ValueReference * self.n_in)(*[inst.vr(n) for n in inputs])
         self.vr_out = (fmi2ValueReference * self.n_out)(*[inst.vr(n) for n in outputs])
-        self._set = inst.dll.fmi2SetReal
-        self._get = inst.dll.fmi2GetReal
-        self._step = inst.dll.fmi2DoStep
+        self._set, self._get, self._step = _gil_holding_functions(inst.dll)
 
     def set(self):
         status = self._set(self.c, self.vr_in, self.n_in, self._in)
@@ -340,6 +338,29 @@ class _IO:
         """Fetch the outputs and return them as a list."""
         self.get()
         return self.buffer[self._out_at:self._out_at + self.n_out]
+
+
+def _gil_holding_functions(dll):
+    """fmi2SetReal, fmi2GetReal and fmi2DoStep of a loaded FMU, called with the GIL held.
+
+    fmpy loads the library with ctypes.CDLL, which releases the GIL around every call; a
+    pythonfmu FMU takes it straight back to run its Python slave. With another Python thread
+    in the process (a Dask worker's event loop, for one) each of the ~8 calls of a step then
+    becomes a GIL hand-over. The same library opened as ctypes.PyDLL (the same handle: the
+    loader counts references) keeps the GIL across the call, which is what the FMU needs.
+    """
+    from fmpy.fmi2 import fmi2Boolean, fmi2Component, fmi2Real, fmi2Status, fmi2ValueReference
+
+    lib = ctypes.PyDLL(dll._name)
+    real_io = [fmi2Component, ctypes.POINTER(fmi2ValueReference), ctypes.c_size_t,
+               ctypes.POINTER(fmi2Real)]
+    functions = []
+    for name, argtypes in (("fmi2SetReal", real_io), ("fmi2GetReal", real_io),
+                           ("fmi2DoStep", [fmi2Component, fmi2Real, fmi2Real, fmi2Boolean])):
+        f = getattr(lib, name)
+        f.argtypes, f.restype = argtypes, fmi2Status
+        functions.append(f)
+    return functions
 
 
 def _outputs(name):

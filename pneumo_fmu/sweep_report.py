@@ -1,0 +1,321 @@
+"""Summary of sweep results: fraction of cases within bounds per law, robustness map, histograms.
+
+Every number comes from the rows' metric columns (:mod:`pneumo_fmu.metrics`, computed once
+per case by :func:`pneumo_fmu.sweep.run_case`); nothing is recomputed here.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .metrics import METRIC_UNITS
+from .sweep_store import ID_COLUMNS, METRIC_COLUMNS, STATUS_COLUMNS, TIMING_COLUMNS
+
+__all__ = ["DEFAULT_BOUNDS", "GROUP_COLUMNS", "input_columns", "swept_columns", "summarize",
+           "format_summary", "plot_report"]
+
+#: The paper's result: 3 mm max position error (twisting law, experiment).
+DEFAULT_BOUNDS = {"max_pos_error_mm": 3.0}
+#: Categorical inputs a summary is grouped by when they vary (the law first).
+GROUP_COLUMNS = ("law", "scenario", "fidelity", "coupling", "accel")
+_NOT_INPUTS = {*ID_COLUMNS, *STATUS_COLUMNS, *METRIC_COLUMNS, *TIMING_COLUMNS}
+_HIST_METRICS = ("max_pos_error_mm", "steady_pos_error_mm", "max_pressure_error_bar", "air_g",
+                 "reaching_time_s")
+
+
+def input_columns(table):
+    """Names of the input columns of a results table (run settings and parameters)."""
+    return [c for c in table.columns if c not in _NOT_INPUTS]
+
+
+def swept_columns(table):
+    """Numeric input columns that take more than one value (the robustness map's axes).
+
+    Noise seeds (``*.seed``) vary but are not parameters, and are left out.
+    """
+    out = []
+    for c in input_columns(table):
+        col = table[c]
+        if (c in GROUP_COLUMNS or c == "seed" or c.endswith(".seed") or col.dtype == object
+                or str(col.dtype).startswith("str") or col.dtype == bool):
+            continue
+        if col.dropna().nunique() > 1:
+            out.append(c)
+    return out
+
+
+def _group_columns(table):
+    cols = [c for c in GROUP_COLUMNS if c in table.columns and table[c].nunique() > 1]
+    if not cols and "law" in table.columns:
+        cols = ["law"]
+    return cols
+
+
+def _groups(table):
+    cols = _group_columns(table)
+    if not cols:
+        return [({}, table)]
+    return [(dict(zip(cols, key if isinstance(key, tuple) else (key,), strict=True)), sub)
+            for key, sub in table.groupby(cols, sort=True)]
+
+
+def _within(table, bounds):
+    """Boolean array: the case ran and every bounded metric is finite and within its bound."""
+    ok = np.array(table["status"] == "ok", dtype=bool)
+    for name, limit in bounds.items():
+        if name not in table.columns:
+            raise ValueError(f"the results have no metric column {name!r}")
+        values = table[name].to_numpy(dtype=float, na_value=np.nan)
+        ok &= np.isfinite(values) & (values <= limit)
+    return ok
+
+
+def summarize(table, bounds=None):
+    """Fraction of cases within bounds, per law (and per other varying run setting).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Sweep results (:func:`pneumo_fmu.sweep_store.read_results`).
+    bounds : dict, optional
+        ``{metric column: upper bound}`` in the metric's unit; default
+        :data:`DEFAULT_BOUNDS` (max position error <= 3 mm). A failed case is never within.
+
+    Returns
+    -------
+    list of dict
+        One per group: ``group`` ({column: value}), ``cases``, ``failed``, ``within``,
+        ``fraction_within`` (within / cases), ``bounds``, and ``max_pos_error_mm`` with the
+        ``median``, ``p95`` and ``max`` over the cases that ran [mm].
+    """
+    bounds = dict(DEFAULT_BOUNDS if bounds is None else bounds)
+    out = []
+    for group, sub in _groups(table):
+        within = _within(sub, bounds)
+        ran = sub[sub["status"] == "ok"]
+        err = ran["max_pos_error_mm"].to_numpy(dtype=float) if len(ran) else np.array([])
+        stats = ({"median": float(np.median(err)), "p95": float(np.percentile(err, 95)),
+                  "max": float(np.max(err))} if err.size else
+                 {"median": None, "p95": None, "max": None})
+        out.append({
+            "group": {k: str(v) for k, v in group.items()},
+            "cases": int(len(sub)),
+            "failed": int((sub["status"] != "ok").sum()),
+            "within": int(within.sum()),
+            "fraction_within": float(within.mean()) if len(sub) else math.nan,
+            "bounds": bounds,
+            "max_pos_error_mm": stats,
+        })
+    return out
+
+
+def _bounds_text(bounds):
+    return " and ".join(f"{k} <= {v:g} {METRIC_UNITS.get(k, '')}".rstrip()
+                        for k, v in bounds.items())
+
+
+def format_summary(groups):
+    """The summary of :func:`summarize` as an indented text table."""
+    if not groups:
+        return "  no cases"
+    lines = [f"  within bounds: {_bounds_text(groups[0]['bounds'])}",
+             f"  {'group':<28s} {'cases':>6s} {'failed':>6s} {'within':>6s} {'fraction':>9s}"
+             f"   max pos error [mm] median / p95 / max"]
+    for g in groups:
+        name = ", ".join(g["group"].values()) or "all"
+        s = g["max_pos_error_mm"]
+        stats = ("-" if s["median"] is None else
+                 f"{s['median']:.3g} / {s['p95']:.3g} / {s['max']:.3g}")
+        lines.append(f"  {name:<28s} {g['cases']:6d} {g['failed']:6d} {g['within']:6d} "
+                     f"{100 * g['fraction_within']:8.1f}%   {stats}")
+    return "\n".join(lines)
+
+
+def _log_axis(values):
+    v = values[np.isfinite(values) & (values > 0)]
+    return v.size > 1 and v.max() / v.min() > 30
+
+
+def _log_spaced(values):
+    """Whether positive values spread over decades sit evenly on a log scale (geomspace)."""
+    v = values[np.isfinite(values)]
+    if v.size < 3 or (v <= 0).any() or v.max() / v.min() < 30:
+        return False
+    lo, hi, mid = np.log(v.min()), np.log(v.max()), np.log(np.median(v))
+    return abs(mid - 0.5 * (lo + hi)) < 0.2 * (hi - lo)
+
+
+def _plain_ticks(axis):
+    """Tick labels like 0.3, 1, 3 on a log axis (no 3 x 10^0)."""
+    import matplotlib.ticker as mticker
+
+    axis.set_major_formatter(mticker.FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(mticker.FuncFormatter(
+        lambda v, _: f"{v:g}" if f"{v:.0e}"[0] in "25" else ""))
+
+
+def _is_grid(table, cols, max_side=40):
+    """Whether two columns look like a grid: few values, most combinations present."""
+    nx, ny = (table[c].nunique() for c in cols)
+    pairs = len(table[list(cols)].drop_duplicates())
+    return nx <= max_side and ny <= max_side and pairs >= 0.5 * nx * ny
+
+
+def plot_report(table, outdir, bounds=None):
+    """Draw the robustness map and the histograms of a sweep as PNG files.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Sweep results.
+    outdir : str or Path
+        Folder, created if missing.
+    bounds : dict, optional
+        As for :func:`summarize`; the max position error bound is drawn on the plots.
+
+    Returns
+    -------
+    list of Path
+        ``robustness_map.png``: max position error [mm] against each swept parameter, one
+        panel per parameter, one colour per law, failed cases as crosses along the top;
+        ``histograms.png``: histograms of the metrics per law; and, when exactly two
+        parameters were swept on a grid, ``grid_map.png``: the max position error over
+        that grid as colour, one panel per law.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+
+    bounds = dict(DEFAULT_BOUNDS if bounds is None else bounds)
+    bound = bounds.get("max_pos_error_mm")
+    outdir = Path(outdir)
+    try:
+        outdir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OSError(f"cannot create {outdir}: {exc.strerror or exc}") from None
+    files = []
+
+    def save(fig, name):
+        fig.tight_layout()
+        path = outdir / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        files.append(path)
+
+    groups = _groups(table)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    markers = "os^Dv<>"
+    swept = swept_columns(table)
+    err_all = table["max_pos_error_mm"].to_numpy(dtype=float, na_value=np.nan)
+    finite = err_all[np.isfinite(err_all)]
+    logy = _log_axis(np.append(finite, bound if bound else []))
+    top = max([*finite, bound or 0.0, 1e-3]) * (2.0 if logy else 1.1)
+
+    # robustness map
+    axes_names = swept or ["case_index"]
+    ncol = min(3, len(axes_names))
+    nrow = math.ceil(len(axes_names) / ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 3.6 * nrow), squeeze=False)
+    for ax, name in zip(axes.flat, axes_names, strict=False):
+        for i, (group, sub) in enumerate(groups):
+            label = ", ".join(map(str, group.values())) or "all"
+            ok = (sub["status"] == "ok").to_numpy()
+            x = sub[name].to_numpy(dtype=float)
+            y = sub["max_pos_error_mm"].to_numpy(dtype=float, na_value=np.nan)
+            ax.scatter(x[ok], y[ok], s=14, alpha=0.7, color=colours[i % len(colours)],
+                       marker=markers[i % len(markers)], label=label, edgecolors="none")
+            if (~ok).any():
+                ax.scatter(x[~ok], np.full((~ok).sum(), top), marker="x", color="k", s=22,
+                           label="failed" if i == 0 else None)
+        if bound:
+            ax.axhline(bound, color="tab:red", ls="--", lw=1.2, label=f"bound {bound:g} mm")
+        if logy:
+            ax.set_yscale("log")
+            _plain_ticks(ax.yaxis)
+        x_all = table[name].to_numpy(dtype=float)
+        if _log_spaced(x_all):
+            ax.set_xscale("log")
+            _plain_ticks(ax.xaxis)
+        ax.set_xlabel(name)
+        ax.set_ylabel("max position error [mm]")
+        ax.grid(True, alpha=0.4, which="both" if logy else "major")
+    for ax in list(axes.flat)[len(axes_names):]:
+        ax.set_visible(False)
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    unique = dict(zip(labels, handles, strict=True))
+    fig.legend(unique.values(), unique.keys(), loc="upper center", ncol=len(unique),
+               frameon=False, bbox_to_anchor=(0.5, 1.0),
+               title="robustness map: max position error against the swept parameters")
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.55 / fig.get_figheight()))
+    path = outdir / "robustness_map.png"
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    files.append(path)
+
+    # histograms
+    metrics = [m for m in _HIST_METRICS
+               if m in table.columns and np.isfinite(table[m].to_numpy(dtype=float,
+                                                                       na_value=np.nan)).any()]
+    if metrics:
+        ncol = min(3, len(metrics))
+        nrow = math.ceil(len(metrics) / ncol)
+        fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 3.4 * nrow), squeeze=False)
+        for ax, m in zip(axes.flat, metrics, strict=False):
+            values = table[m].to_numpy(dtype=float, na_value=np.nan)
+            v = values[np.isfinite(values)]
+            logx = _log_axis(v) and (v > 0).all()
+            bins = (np.geomspace(v.min(), v.max(), 30) if logx else
+                    np.linspace(v.min(), v.max() if v.max() > v.min() else v.min() + 1, 30))
+            for i, (group, sub) in enumerate(groups):
+                g = sub[m].to_numpy(dtype=float, na_value=np.nan)
+                ax.hist(g[np.isfinite(g)], bins=bins, histtype="step", lw=1.6,
+                        color=colours[i % len(colours)],
+                        label=", ".join(map(str, group.values())) or "all")
+            if m in bounds:
+                ax.axvline(bounds[m], color="tab:red", ls="--", lw=1.2,
+                           label=f"bound {bounds[m]:g}")
+            if logx:
+                ax.set_xscale("log")
+                _plain_ticks(ax.xaxis)
+            ax.set_xlabel(f"{m} [{METRIC_UNITS.get(m, '')}]")
+            ax.set_ylabel("cases")
+            ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+            ax.grid(True, alpha=0.4)
+            ax.legend(fontsize=8)
+        for ax in list(axes.flat)[len(metrics):]:
+            ax.set_visible(False)
+        save(fig, "histograms.png")
+
+    # a two-parameter grid as a colour map
+    if len(swept) == 2 and _is_grid(table, swept):
+        xs, ys = (np.sort(table[c].unique()) for c in swept)
+        n = len(groups)
+        fig, axes = plt.subplots(1, n, figsize=(5.2 * n, 4.2), squeeze=False)
+        vmax = max(finite.max() if finite.size else 1.0, bound or 0.0)
+        for ax, (group, sub) in zip(axes.flat, groups, strict=True):
+            grid = np.full((len(ys), len(xs)), np.nan)
+            for _, r in sub.iterrows():
+                if r["status"] == "ok":
+                    grid[np.searchsorted(ys, r[swept[1]]), np.searchsorted(xs, r[swept[0]])] = \
+                        r["max_pos_error_mm"]
+            cmap = plt.get_cmap("viridis").copy()
+            cmap.set_bad("0.85")
+            im = ax.imshow(grid, origin="lower", aspect="auto", cmap=cmap, vmin=0, vmax=vmax)
+            ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
+            ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
+            for (j, i), val in np.ndenumerate(grid):
+                text = "-" if not np.isfinite(val) else f"{val:.2g}"
+                ax.text(i, j, text, ha="center", va="center", fontsize=8,
+                        color="w" if np.isfinite(val) and val < 0.6 * vmax else "k")
+            ax.set_xlabel(swept[0])
+            ax.set_ylabel(swept[1])
+            ax.set_title((", ".join(map(str, group.values())) or "all")
+                         + " (grey: no row, or a failed case)", fontsize=10)
+            fig.colorbar(im, ax=ax, label="max position error [mm]")
+        save(fig, "grid_map.png")
+    return files

@@ -1,0 +1,344 @@
+"""Results of a sweep: a Parquet dataset written as results arrive.
+
+Layout of a results folder, a Parquet dataset that ``pandas.read_parquet(RESULTS)`` or
+``pyarrow.dataset.dataset(RESULTS)`` read as it is::
+
+    RESULTS/
+        _sweep.json                    the spec and the case count (rewritten on resume)
+        part-000001-1a2b3c4d.parquet   rows, one file per flush, each written atomically
+        .lock                          held by the sweep that writes (its pid)
+    RESULTS.csv                        all rows so far (with ``csv=True``), beside the
+                                       folder, rewritten atomically at each flush
+
+A flush writes a temporary file and renames it into place, so a part is either complete or
+absent: an interrupted sweep keeps every part it flushed, and the rows it had buffered are
+flushed on the way out (``KeyboardInterrupt`` or any error). Only a hard kill loses the
+buffer (at most ``flush_every`` rows or ``flush_seconds`` of results), which resume runs
+again.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+import uuid
+from pathlib import Path
+
+from .metrics import METRIC_UNITS
+
+__all__ = [
+    "ID_COLUMNS",
+    "STATUS_COLUMNS",
+    "METRIC_COLUMNS",
+    "TIMING_COLUMNS",
+    "row_schema",
+    "ResultStore",
+    "read_results",
+    "results_case_ids",
+]
+
+#: Identity of a row.
+ID_COLUMNS = ("case_id", "case_index")
+#: ``status`` is ``"ok"`` or ``"failed"``; ``error`` is the failure's one-line message.
+STATUS_COLUMNS = ("status", "error")
+#: The metrics of DESIGN (:data:`pneumo_fmu.metrics.METRIC_UNITS`), one column each.
+METRIC_COLUMNS = tuple(METRIC_UNITS)
+#: Where and how long a case ran: they differ between runs of the same case.
+TIMING_COLUMNS = ("wall_time_s", "worker", "finished_at")
+
+_PART_GLOB = "part-*.parquet"
+META_FILE = "_sweep.json"
+LOCK_FILE = ".lock"
+
+
+def row_schema(input_keys):
+    """The Arrow schema of a sweep's rows.
+
+    Parameters
+    ----------
+    input_keys : list of (str, str)
+        ``(name, kind)`` of the input columns, kind ``"float"``, ``"int"`` or ``"str"``.
+
+    Returns
+    -------
+    pyarrow.Schema
+        ``case_id``, ``case_index``, the inputs, ``status``, ``error``, the metrics
+        (float64, null where a metric does not apply or the case failed), and the timing
+        columns ``wall_time_s`` [s], ``worker`` (host:pid) and ``finished_at`` (ISO 8601 UTC).
+    """
+    import pyarrow as pa
+
+    types = {"float": pa.float64(), "int": pa.int64(), "str": pa.string(), "bool": pa.bool_()}
+    cols = [("case_id", pa.string()), ("case_index", pa.int64())]
+    cols += [(name, types[kind]) for name, kind in input_keys]
+    cols += [("status", pa.string()), ("error", pa.string())]
+    cols += [(name, pa.float64()) for name in METRIC_COLUMNS]
+    cols += [("wall_time_s", pa.float64()), ("worker", pa.string()),
+             ("finished_at", pa.string())]
+    return pa.schema(cols)
+
+
+def _parts(folder):
+    return sorted(Path(folder).glob(_PART_GLOB))
+
+
+def _atomic_write(path, write):
+    """Call ``write(tmp_path)`` then rename the temporary file onto ``path``."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        write(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _read_table(path):
+    """All rows of a results folder, a Parquet file or a CSV file, as a pyarrow Table."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path = Path(path)
+    if path.is_dir():
+        parts = _parts(path)
+        if not parts:
+            if (path / META_FILE).exists():
+                return pa.table({"case_id": pa.array([], pa.string())})
+            raise OSError(f"{path} holds no sweep results (no {_PART_GLOB} files)")
+        return pa.concat_tables([pq.read_table(p) for p in parts], promote_options="default")
+    if not path.exists():
+        raise OSError(f"sweep results {path} do not exist")
+    try:
+        if path.suffix == ".csv":
+            import pyarrow.csv as pcsv
+
+            return pcsv.read_csv(path)
+        return pq.read_table(path)
+    except (pa.ArrowInvalid, OSError) as exc:
+        raise OSError(f"cannot read sweep results {path}: {exc}") from None
+
+
+def read_results(path):
+    """Read sweep results into a pandas DataFrame, one row per finished case.
+
+    Parameters
+    ----------
+    path : str or Path
+        A results folder written by a sweep, one of its Parquet parts, or a CSV file.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns: see :func:`row_schema`; rows in the order they were written.
+
+    Raises
+    ------
+    OSError
+        If there are no results there or they cannot be read.
+    """
+    return _read_table(path).to_pandas()
+
+
+def results_case_ids(path):
+    """``case_id`` of every row in a results folder, as a list (duplicates kept)."""
+    import pyarrow.parquet as pq
+
+    ids = []
+    for part in _parts(path):
+        ids.extend(pq.read_table(part, columns=["case_id"]).column("case_id").to_pylist())
+    return ids
+
+
+class ResultStore:
+    """Append-only writer of a sweep's results folder.
+
+    Parameters
+    ----------
+    folder : str or Path
+        Results folder (created if missing).
+    schema : pyarrow.Schema
+        From :func:`row_schema`.
+    csv : bool
+        Also keep ``<folder>.csv`` up to date (rewritten atomically at each flush).
+    flush_every : int
+        Write a part after this many buffered rows.
+    flush_seconds : float
+        ... or when the oldest buffered row is this old [s].
+
+    Notes
+    -----
+    Use as a context manager: :meth:`open` on entry, :meth:`close` (flush and release the
+    lock) on exit, whatever happened.
+    """
+
+    def __init__(self, folder, schema, csv=False, flush_every=20, flush_seconds=10.0):
+        self.folder = Path(folder)
+        self.schema = schema
+        self.csv = csv
+        self.flush_every = max(1, int(flush_every))
+        self.flush_seconds = float(flush_seconds)
+        self._buffer = []
+        self._since = None
+        self._locked = False
+        self.rows_written = 0
+
+    def open(self, meta, resume=False):
+        """Create or reopen the folder, take its lock and write ``_sweep.json``.
+
+        Parameters
+        ----------
+        meta : dict
+            JSON-serialisable description of the sweep.
+        resume : bool
+            Continue a sweep whose results are already there; without it a folder that
+            already holds results is refused.
+
+        Returns
+        -------
+        set of str
+            ``case_id`` of the rows already there.
+
+        Raises
+        ------
+        FileExistsError
+            If the folder holds results and ``resume`` is false, or another live sweep
+            holds its lock.
+        ValueError
+            On resume, if ``meta["fmus"]`` differs from the FMU hashes the rows were
+            computed with.
+        OSError
+            If the folder cannot be created or written.
+        """
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OSError(f"cannot create results folder {self.folder}: "
+                          f"{exc.strerror or exc}") from None
+        self._lock()
+        try:
+            done = set(results_case_ids(self.folder))
+            if done and not resume:
+                raise FileExistsError(
+                    f"{self.folder} already holds results of {len(done)} cases: pass "
+                    f"--resume (resume=True) to run only the missing ones, or choose another "
+                    f"--out"
+                )
+            old = self.read_meta()
+            if done and old.get("fmus") and meta.get("fmus") and old["fmus"] != meta["fmus"]:
+                raise ValueError(
+                    f"{self.folder} holds results computed with other FMUs (their sources "
+                    f"changed since): resume with the FMUs it started with, or choose another "
+                    f"--out"
+                )
+            _atomic_write(self.folder / META_FILE,
+                          lambda p: Path(p).write_text(json.dumps(meta, indent=2) + "\n"))
+        except BaseException:
+            self._unlock()
+            raise
+        return done
+
+    def read_meta(self):
+        """The folder's ``_sweep.json`` as a dict ({} if there is none or it is unreadable)."""
+        try:
+            return json.loads((self.folder / META_FILE).read_text())
+        except (OSError, ValueError):
+            return {}
+
+    def _lock(self):
+        lock = self.folder / LOCK_FILE
+        for _ in range(2):
+            try:
+                fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                try:
+                    pid = int(lock.read_text().strip() or 0)
+                except (OSError, ValueError):
+                    pid = 0
+                if pid and pid != os.getpid() and _alive(pid):
+                    raise FileExistsError(
+                        f"another sweep (pid {pid}) is writing {self.folder}; wait for it or "
+                        f"remove {lock} if it is gone"
+                    ) from None
+                lock.unlink(missing_ok=True)  # stale lock of a dead sweep
+                continue
+            except OSError as exc:
+                raise OSError(f"cannot write into {self.folder}: {exc.strerror or exc}") from None
+            with os.fdopen(fd, "w") as f:
+                f.write(str(os.getpid()))
+            self._locked = True
+            return
+        raise FileExistsError(f"cannot lock {self.folder}")
+
+    def _unlock(self):
+        if self._locked:
+            (self.folder / LOCK_FILE).unlink(missing_ok=True)
+            self._locked = False
+
+    def add(self, row):
+        """Buffer one row; write a part if the buffer is full or old enough."""
+        if not self._buffer:
+            self._since = time.monotonic()
+        self._buffer.append(row)
+        if (len(self._buffer) >= self.flush_every
+                or time.monotonic() - self._since >= self.flush_seconds):
+            self.flush()
+
+    def flush(self):
+        """Write the buffered rows as a new part (atomically), then refresh the CSV."""
+        if not self._buffer:
+            return
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.Table.from_pylist(self._buffer, schema=self.schema)
+        n = len(_parts(self.folder)) + 1
+        name = f"part-{n:06d}-{uuid.uuid4().hex[:8]}.parquet"
+        _atomic_write(self.folder / name, lambda p: pq.write_table(table, p))
+        self.rows_written += len(self._buffer)
+        self._buffer = []
+        if self.csv:
+            self.write_csv()
+
+    @property
+    def csv_path(self):
+        """The CSV copy of the rows, beside the folder: ``<folder>.csv``."""
+        return self.folder.with_name(self.folder.name + ".csv")
+
+    def write_csv(self):
+        """Rewrite ``<folder>.csv`` from every part (atomically)."""
+        import pyarrow.csv as pcsv
+
+        if not _parts(self.folder):
+            return
+        table = _read_table(self.folder)
+        _atomic_write(self.csv_path, lambda p: pcsv.write_csv(table, p))
+
+    def close(self):
+        """Flush and release the lock."""
+        try:
+            self.flush()
+        finally:
+            self._unlock()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
