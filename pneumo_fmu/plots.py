@@ -4,7 +4,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["plot_run"]
+__all__ = ["plot_run", "save_figure"]
+
+
+def save_figure(fig, path, dpi=110):
+    """Lay out a matplotlib figure, write it to ``path`` and close it; returns the path."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return Path(path)
 
 
 def plot_run(data, outdir, title=""):
@@ -36,11 +46,7 @@ def plot_run(data, outdir, title=""):
     files = []
 
     def save(fig, name):
-        fig.tight_layout()
-        path = outdir / name
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        files.append(path)
+        files.append(save_figure(fig, outdir / name))
 
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.plot(t, data["y_d"] * 1e3, "k--", label="desired $y_d$")

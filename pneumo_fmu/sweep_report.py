@@ -191,6 +191,8 @@ def plot_report(table, outdir, bounds=None):
     import matplotlib.pyplot as plt
     from matplotlib.ticker import MaxNLocator
 
+    from .plots import save_figure
+
     bounds = dict(DEFAULT_BOUNDS if bounds is None else bounds)
     bound = bounds.get("max_pos_error_mm")
     outdir = Path(outdir)
@@ -201,11 +203,7 @@ def plot_report(table, outdir, bounds=None):
     files = []
 
     def save(fig, name):
-        fig.tight_layout()
-        path = outdir / name
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        files.append(path)
+        files.append(save_figure(fig, outdir / name))
 
     groups = _groups(table)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
