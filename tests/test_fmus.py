@@ -84,10 +84,6 @@ def test_bundled_library_has_names_unique_to_each_fmu(fmu_dir):
     assert len({b for b, _ in tops.values()}) == 3
 
 
-def _run_rows(system, n):
-    return system.run(n)
-
-
 def test_fmu_state_save_and_restore_repeats_the_run_exactly(fmu_dir):
     with CoupledSystem(SimulationConfig(), fmu_dir) as system:
         system.run(1000)  # 1 s
