@@ -615,7 +615,7 @@ class SlidingModeController:
         self.equivalent_control = equivalent_control
         self.differentiator = differentiator
         self.st_gains = super_twisting_gains(self.gains.L_p, self.gains.st_margin)
-        #: True when every option is the paper's: :meth:`step` then runs the paper's code
+        #: True when every option is the paper's (the default)
         self.paper = (pressure_law == "smc" and discretization == "explicit"
                       and not equivalent_control and differentiator == "difference")
         self.reset()
@@ -698,24 +698,28 @@ class SlidingModeController:
         tuple of float
             ``(u_P [V], u_N [V], s1 [m/s], s1_dot [m/s2], s2 [Pa], a_est [m/s2])``.
         """
-        if not self.paper:
-            return self._step_options(meas, ref, self.Ts if dt is None else dt)
+        h = self.Ts if dt is None else dt
         y, v, p_P, p_N = meas[0], meas[1], meas[2], meas[3]
         g = self.gains
         cm = self.model
-        a = self._estimate_acceleration(y, v, p_P, p_N, self.Ts if dt is None else dt)
+        a = self._estimate_acceleration(y, v, p_P, p_N, h)
+        if self.differentiator == "levant":
+            v = self.v_est  # the differentiator's z_0: the velocity, filtered
         lam = g.lambda_
         s1 = lam * (y - ref[0]) + (v - ref[1])
         s1_dot = lam * (v - ref[1]) + (a - ref[2])
         s2 = p_P - ref[4]
-        if self.law == "twisting":
-            v1 = twisting(s1, s1_dot, g.lambda_m, g.lambda_M)
-        else:
-            v1 = prescribed_convergence(s1, s1_dot, g.alpha, g.k)
-        v2 = pressure_law(s2, g.C1, g.k1)
+        w1, w2, z_next = self.switching_parts(s1, s1_dot, s2, h)
+        if self.equivalent_control:
+            w1 -= alpha_term(y, v, p_P, p_N, cm)
+            w2 -= Phi_term(y, p_P, cm)
         A1, A2 = feedback_A(y, v, a, p_P, p_N, ref, lam, cm)
-        u_P, u_N = decouple(A1 + v1, A2 + v2, y, p_P, p_N, cm)
+        u_P, u_N = decouple(A1 + w1, A2 + w2, y, p_P, p_N, cm)
         u_max = cm.u_max
+        if self.pressure_law == "super-twisting" and abs(u_P) >= u_max and (
+                (z_next - self.z_st) * u_P > 0.0):
+            z_next = self.z_st  # anti-windup: no integration further into the saturation
+        self.z_st = z_next
         u_P = u_max if u_P > u_max else (-u_max if u_P < -u_max else u_P)
         u_N = u_max if u_N > u_max else (-u_max if u_N < -u_max else u_N)
         self.outputs = (u_P, u_N, s1, s1_dot, s2, a)
@@ -746,33 +750,6 @@ class SlidingModeController:
             else:
                 w2, z_next = super_twisting(s2, self.z_st, k1s, k2s, h)
         return w1, w2, z_next
-
-    def _step_options(self, meas, ref, h):
-        y, v, p_P, p_N = meas[0], meas[1], meas[2], meas[3]
-        g = self.gains
-        cm = self.model
-        a = self._estimate_acceleration(y, v, p_P, p_N, h)
-        if self.differentiator == "levant":
-            v = self.v_est  # the differentiator's z_0: the velocity, filtered
-        lam = g.lambda_
-        s1 = lam * (y - ref[0]) + (v - ref[1])
-        s1_dot = lam * (v - ref[1]) + (a - ref[2])
-        s2 = p_P - ref[4]
-        w1, w2, z_next = self.switching_parts(s1, s1_dot, s2, h)
-        if self.equivalent_control:
-            w1 -= alpha_term(y, v, p_P, p_N, cm)
-            w2 -= Phi_term(y, p_P, cm)
-        A1, A2 = feedback_A(y, v, a, p_P, p_N, ref, lam, cm)
-        u_P, u_N = decouple(A1 + w1, A2 + w2, y, p_P, p_N, cm)
-        u_max = cm.u_max
-        if self.pressure_law == "super-twisting" and abs(u_P) >= u_max and (
-                (z_next - self.z_st) * u_P > 0.0):
-            z_next = self.z_st  # anti-windup: no integration further into the saturation
-        self.z_st = z_next
-        u_P = u_max if u_P > u_max else (-u_max if u_P < -u_max else u_P)
-        u_N = u_max if u_N > u_max else (-u_max if u_N < -u_max else u_N)
-        self.outputs = (u_P, u_N, s1, s1_dot, s2, a)
-        return self.outputs
 
 
 def _check_option(what, value, table):

@@ -18,6 +18,7 @@ FMU's last log message. Every instance is freed, whatever happens.
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import shutil
 import time as _time
@@ -68,6 +69,42 @@ def _shared_callbacks():
         addLoggerProxy(ctypes.byref(cb))
         _CALLBACKS.append((cb, logger))
     return _CALLBACKS[0][0]
+
+
+def _finalize_pythonfmu_libraries():
+    """Call ``finalizePythonInterpreter`` of every pythonfmu library still loaded (Linux).
+
+    pythonfmu 0.7.0's library cannot be unloaded, and at process exit its unload hook resets
+    a global after the C++ runtime has destroyed it: a use-after-free that can abort the
+    process after everything else is done (``corrupted double-linked list``). Resetting it
+    here, before the C++ exit handlers, leaves nothing for them to free twice; the instances
+    that are still alive hold their own reference to the state. This reaches the libraries
+    loaded by anyone in the process (fmpy's simulate_fmu, libcosim, instances that ended in
+    fmi2Fatal), found in /proc/self/maps and reopened with RTLD_NOLOAD, which does not load
+    anything new.
+    """
+    import os
+
+    try:
+        with open("/proc/self/maps") as maps:
+            fields = (line.split(None, 5) for line in maps)
+            paths = {f[5].strip() for f in fields if len(f) == 6}
+    except OSError:
+        return
+    for path in paths:
+        path = path.removesuffix(" (deleted)")
+        if "/binaries/linux64/" not in path or not path.endswith(".so"):
+            continue
+        try:
+            lib = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
+            hook = lib.finalizePythonInterpreter
+        except (OSError, AttributeError):
+            continue
+        hook.argtypes, hook.restype = [], None
+        hook()
+
+
+atexit.register(_finalize_pythonfmu_libraries)
 
 
 def _bundled_guid(unzipdir):
@@ -327,12 +364,6 @@ class _IO:
         status = self._step(self.c, t, h, 1)
         if status > 1:
             self.inst.check(status, "fmi2DoStep", t)
-
-    def set_inputs(self, values):
-        """Copy ``values`` into the input slice and send them."""
-        for i, v in enumerate(values):
-            self.buffer[self._in_at + i] = v
-        self.set()
 
     def outputs(self):
         """Fetch the outputs and return them as a list."""
