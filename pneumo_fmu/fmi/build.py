@@ -27,11 +27,16 @@ import uuid
 import zipfile
 from pathlib import Path
 
-from .interface import ALL_FMU_NAMES, DEFAULT_EXPERIMENTS, FMU_NAMES, TABLES
+from .interface import ALL_FMU_NAMES, DEFAULT_EXPERIMENTS, ENUMERATIONS, FMU_NAMES, TABLES, Var
 from .reproducible import iso_timestamp, normalize_zip
 
 __all__ = [
     "COSIM_FLAGS",
+    "COSIM_FLAGS_FMI3",
+    "FMI3_DIR",
+    "FMI_CHOICES",
+    "fmi3_source",
+    "patch_model_description3",
     "build_fmu",
     "build_all",
     "content_hash",
@@ -70,6 +75,27 @@ COSIM_FLAGS = {
     "canSerializeFMUstate": "true",
     "providesDirectionalDerivative": "false",
 }
+
+#: Capability flags of the FMI 3.0 variants (the same choices, FMI 3.0 attribute names; FMI
+#: 3.0 has no canInterpolateInputs, canRunAsynchronuously nor memory-management functions).
+COSIM_FLAGS_FMI3 = {
+    "needsExecutionTool": "true",
+    "canHandleVariableCommunicationStepSize": "true",
+    "maxOutputDerivativeOrder": "0",
+    "canBeInstantiatedOnlyOncePerProcess": "false",
+    "canGetAndSetFMUState": "true",
+    "canSerializeFMUState": "true",
+    "providesDirectionalDerivatives": "false",
+    "hasEventMode": "false",
+}
+#: The independent variable FMI 3.0 asks for (fmpy's validation requires exactly one); it is
+#: no variable of the slave (the FMU's time is its doStep arguments), so it is declared in the
+#: modelDescription only, after the table's value references.
+INDEPENDENT_TIME = Var("time", "independent", "continuous", "s", "Simulation time")
+#: Sub-folder of the FMU folder holding the FMI 3.0 variants (same file names as FMI 2.0).
+FMI3_DIR = "fmi3"
+#: Values of ``pneumo-fmu build --fmi``.
+FMI_CHOICES = ("2", "3", "both")
 
 #: SI base-unit exponents of the units in the tables (None: no base-unit form).
 UNIT_BASE = {
@@ -180,7 +206,7 @@ def _targets(node, package):
     return out
 
 
-def import_closure(script):
+def import_closure(script, source=None):
     """Package-relative paths of the ``pneumo_fmu`` files a slave script imports.
 
     Follows, with ast, the script's imports and those of every module they reach: the
@@ -193,6 +219,8 @@ def import_closure(script):
     ----------
     script : str or Path
         A slave script of ``fmu_src/``.
+    source : str, optional
+        The script's text, if not the file's (the generated FMI 3.0 variant).
 
     Returns
     -------
@@ -200,7 +228,7 @@ def import_closure(script):
         Sorted paths relative to :data:`PACKAGE_DIR`.
     """
     script = Path(script)
-    tree = ast.parse(script.read_text(), str(script))
+    tree = ast.parse(script.read_text() if source is None else source, str(script))
     todo = [t for n in ast.walk(tree) if _is_import(n) for t in _targets(n, "")]
     infos, needed, done = {}, {}, set()  # needed: module -> names used (None: all)
     while todo:
@@ -235,23 +263,25 @@ def import_closure(script):
     return sorted(_module_file(d).relative_to(PACKAGE_DIR) for d in needed)
 
 
-def _package_files(script):
-    for rel in import_closure(script):
+def _package_files(script, source=None):
+    for rel in import_closure(script, source):
         yield PACKAGE_DIR / rel
 
 
-def content_hash(script):
-    """8-hex-digit hash of a slave script and of the library files it bundles."""
+def content_hash(script, source=None):
+    """8-hex-digit hash of a slave script (or its generated ``source``) and of the library
+    files it bundles."""
     h = hashlib.sha256()
     script = Path(script)
-    h.update(script.name.encode() + b"\0" + script.read_bytes() + b"\0")
-    for f in _package_files(script):
+    text = script.read_bytes() if source is None else source.encode()
+    h.update(script.name.encode() + b"\0" + text + b"\0")
+    for f in _package_files(script, source):
         h.update(f.relative_to(PACKAGE_DIR).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
     return h.hexdigest()[:8]
 
 
-def _check_relative_only(script):
-    for f in _package_files(script):
+def _check_relative_only(script, source=None):
+    for f in _package_files(script, source):
         if f.suffix != ".py":
             continue
         for node in ast.walk(ast.parse(f.read_text(), str(f))):
@@ -289,6 +319,73 @@ def _fmt(value, vtype):
     return repr(float(value)) if vtype == "Real" else str(int(value))
 
 
+def _unit_definitions(etree, table):
+    """The UnitDefinitions element of every unit of the table's Reals (both FMI versions)."""
+    unit_defs = etree.Element("UnitDefinitions")
+    for unit in sorted({v.unit for v in table if v.type == "Real"}):
+        if unit not in UNIT_BASE:
+            raise KeyError(f"unit {unit!r} has no entry in UNIT_BASE")
+        node = etree.SubElement(unit_defs, "Unit", name=unit)
+        if UNIT_BASE[unit] is not None:
+            etree.SubElement(node, "BaseUnit", **{k: str(e) for k, e in UNIT_BASE[unit].items()})
+    return unit_defs
+
+
+def _prepare_root(etree, xml_bytes, table, experiment, flags):
+    """Parse pythonfmu's modelDescription and write what both FMI versions share: naming
+    convention, build time, capability flags, UnitDefinitions and DefaultExperiment."""
+    root = etree.fromstring(xml_bytes, etree.XMLParser(remove_blank_text=True))
+    root.set("variableNamingConvention", "flat")
+    # the build time of docs/fmus.md ("Reproducible builds"), not the wall clock
+    root.set("generationDateAndTime", iso_timestamp())
+    cs = root.find("CoSimulation")
+    for key, value in flags.items():
+        cs.set(key, value)
+    # schema order: CoSimulation, UnitDefinitions, TypeDefinitions, LogCategories,
+    # DefaultExperiment, (FMI 2.0: VendorAnnotations), ModelVariables, ModelStructure
+    for old in root.findall("UnitDefinitions") + root.findall("DefaultExperiment"):
+        root.remove(old)
+    unit_defs = _unit_definitions(etree, table)
+    cs.addnext(unit_defs)
+    if experiment:
+        de = etree.Element(
+            "DefaultExperiment", **{k: repr(float(v)) for k, v in experiment.items()}
+        )
+        anchor = root.find("LogCategories")
+        (unit_defs if anchor is None else anchor).addnext(de)
+    for old in root.findall("ModelStructure"):
+        root.remove(old)
+    return root
+
+
+def _set_attributes(node, var, name, vtype):
+    """Description, initial, min, max and start of one variable on its XML ``node``."""
+    if var.min is not None:
+        node.set("min", _fmt(var.min, vtype))
+    if var.max is not None:
+        node.set("max", _fmt(var.max, vtype))
+    if var.effective_initial in ("exact", "approx") or var.causality == "input":
+        start = var.start
+        if (var.min is not None and start < var.min) or (
+            var.max is not None and start > var.max
+        ):
+            raise ValueError(f"{name}: start {start!r} outside [{var.min}, {var.max}]")
+        node.set("start", _fmt(start, vtype))
+
+
+def _check_registered(by_name, index_of):
+    missing = set(by_name) - set(index_of)
+    if missing:
+        raise KeyError(f"table variables not registered by the slave: {sorted(missing)}")
+
+
+def _table_var(by_name, name):
+    var = by_name.get(name)
+    if var is None:
+        raise KeyError(f"variable {name!r} is registered by the slave but not in its table")
+    return var
+
+
 def patch_model_description(xml_bytes, table, experiment=None, flags=None, guid=None):
     """Complete pythonfmu's modelDescription.xml from a variable table.
 
@@ -313,44 +410,16 @@ def patch_model_description(xml_bytes, table, experiment=None, flags=None, guid=
     from lxml import etree
 
     flags = COSIM_FLAGS if flags is None else flags
-    root = etree.fromstring(xml_bytes, etree.XMLParser(remove_blank_text=True))
+    root = _prepare_root(etree, xml_bytes, table, experiment, flags)
     by_name = {v.name: v for v in table}
-    root.set("variableNamingConvention", "flat")
     if guid is not None:
         root.set("guid", guid)
-    # the build time of docs/fmus.md ("Reproducible builds"), not the wall clock
-    root.set("generationDateAndTime", iso_timestamp())
-    cs = root.find("CoSimulation")
-    for key, value in flags.items():
-        cs.set(key, value)
-
-    # schema order: CoSimulation, UnitDefinitions, TypeDefinitions, LogCategories,
-    # DefaultExperiment, VendorAnnotations, ModelVariables, ModelStructure
-    for old in root.findall("UnitDefinitions") + root.findall("DefaultExperiment"):
-        root.remove(old)
-    units = sorted({v.unit for v in table if v.type == "Real"})
-    unit_defs = etree.Element("UnitDefinitions")
-    for unit in units:
-        if unit not in UNIT_BASE:
-            raise KeyError(f"unit {unit!r} has no entry in UNIT_BASE")
-        node = etree.SubElement(unit_defs, "Unit", name=unit)
-        if UNIT_BASE[unit] is not None:
-            etree.SubElement(node, "BaseUnit", **{k: str(e) for k, e in UNIT_BASE[unit].items()})
-    cs.addnext(unit_defs)
-    if experiment:
-        de = etree.Element(
-            "DefaultExperiment", **{k: repr(float(v)) for k, v in experiment.items()}
-        )
-        anchor = root.find("LogCategories")
-        (unit_defs if anchor is None else anchor).addnext(de)
 
     index_of = {}
     svs = root.find("ModelVariables").findall("ScalarVariable")
     for idx, sv in enumerate(svs, start=1):
         name = sv.get("name")
-        var = by_name.get(name)
-        if var is None:
-            raise KeyError(f"variable {name!r} is registered by the slave but not in its table")
+        var = _table_var(by_name, name)
         index_of[name] = idx
         sv.set("description", var.full_description)
         initial = var.effective_initial
@@ -364,23 +433,9 @@ def patch_model_description(xml_bytes, table, experiment=None, flags=None, guid=
         te.attrib.clear()
         if var.type == "Real":
             te.set("unit", var.unit)
-        if var.min is not None:
-            te.set("min", _fmt(var.min, var.type))
-        if var.max is not None:
-            te.set("max", _fmt(var.max, var.type))
-        if initial in ("exact", "approx") or var.causality == "input":
-            start = var.start
-            if (var.min is not None and start < var.min) or (
-                var.max is not None and start > var.max
-            ):
-                raise ValueError(f"{name}: start {start!r} outside [{var.min}, {var.max}]")
-            te.set("start", _fmt(start, var.type))
-    missing = set(by_name) - set(index_of)
-    if missing:
-        raise KeyError(f"table variables not registered by the slave: {sorted(missing)}")
+        _set_attributes(te, var, name, var.type)
+    _check_registered(by_name, index_of)
 
-    for old in root.findall("ModelStructure"):
-        root.remove(old)
     ms = etree.SubElement(root, "ModelStructure")
     outputs = [v for v in table if v.causality == "output"]
     if outputs:
@@ -395,60 +450,179 @@ def patch_model_description(xml_bytes, table, experiment=None, flags=None, guid=
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
-def build_fmu(name, out_dir):
+def fmi3_type(var):
+    """FMI 3.0 element of a table row: Float64, Enumeration (codes of
+    :data:`~.interface.ENUMERATIONS`) or Int64."""
+    if var.type == "Real":
+        return "Float64"
+    return "Enumeration" if var.name in ENUMERATIONS else "Int64"
+
+
+def patch_model_description3(xml_bytes, table, experiment=None, flags=None, guid=None):
+    """Complete pythonfmu3's modelDescription.xml from a variable table (FMI 3.0).
+
+    The same completion as :func:`patch_model_description`, in FMI 3.0 form: a ``unit`` on
+    every Float64, min/max and exact start values on the variable elements, the
+    EnumerationTypes pythonfmu3 declared kept, a ModelStructure of ``Output`` and
+    ``InitialUnknown`` by value reference, and ``instantiationToken`` for the GUID.
+
+    Parameters
+    ----------
+    xml_bytes : bytes
+        The modelDescription written by pythonfmu3.
+    table : sequence of interface.Var
+    experiment : dict, optional
+    flags : dict, optional
+        CoSimulation capability flags (default :data:`COSIM_FLAGS_FMI3`).
+    guid : str, optional
+        instantiationToken to write (default: keep pythonfmu3's).
+
+    Returns
+    -------
+    bytes
+    """
+    from lxml import etree
+
+    flags = COSIM_FLAGS_FMI3 if flags is None else flags
+    root = _prepare_root(etree, xml_bytes, (*table, INDEPENDENT_TIME), experiment, flags)
+    by_name = {v.name: v for v in table}
+    if guid is not None:
+        root.set("instantiationToken", guid)
+    vr_of = {}
+    for node in root.find("ModelVariables"):
+        name = node.get("name")
+        var = _table_var(by_name, name)
+        if node.tag != fmi3_type(var):
+            raise ValueError(f"{name}: type {node.tag} differs from the table's "
+                             f"{fmi3_type(var)}")
+        vr_of[name] = node.get("valueReference")
+        keep = {k: node.get(k) for k in ("name", "valueReference", "causality", "variability",
+                                         "declaredType") if node.get(k) is not None}
+        node.attrib.clear()
+        node.attrib.update(keep)
+        node.set("description", var.full_description)
+        initial = var.effective_initial
+        if initial:
+            node.set("initial", initial)
+        if var.type == "Real":
+            node.set("unit", var.unit)
+        _set_attributes(node, var, name, var.type)
+    _check_registered(by_name, vr_of)
+    t = INDEPENDENT_TIME
+    etree.SubElement(root.find("ModelVariables"), "Float64", name=t.name,
+                     valueReference=str(len(table)), causality=t.causality,
+                     variability=t.variability, description=t.full_description, unit=t.unit)
+
+    ms = etree.SubElement(root, "ModelStructure")
+    outputs = [v for v in table if v.causality == "output"]
+    for v in outputs:
+        etree.SubElement(ms, "Output", valueReference=vr_of[v.name])
+    for v in outputs:
+        if v.effective_initial in ("approx", "calculated"):
+            # no dependencies attribute: depends on all knowns (conservative, valid)
+            etree.SubElement(ms, "InitialUnknown", valueReference=vr_of[v.name])
+    return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
+
+
+def fmi3_source(name):
+    """Text of the FMI 3.0 slave script of ``name``: its FMI 2.0 script, then the FMI 3.0
+    class in front of it (:class:`pneumo_fmu.fmi.slave3.Fmi3Table`), so the variables and
+    the behaviour are declared once."""
+    script = fmu_sources() / f"{name}.py"
+    return script.read_text() + (
+        f"\n\n# FMI 3.0 variant, generated by pneumo_fmu.fmi.build from fmu_src/{name}.py\n"
+        "from pneumo_fmu.fmi.slave3 import Fmi3Slave, Fmi3Table  # noqa: E402\n\n\n"
+        f"class {name}(Fmi3Table, {name}, Fmi3Slave):\n"
+        f"    __doc__ = {name}.__doc__\n"
+    )
+
+
+def _stage_pythonfmu(staging):
+    """A copy of pythonfmu's Python modules (the FMI 3.0 slave imports the shared runtime,
+    which imports pythonfmu); its binaries and tests stay out."""
+    import pythonfmu
+
+    src = Path(pythonfmu.__file__).parent
+    dst = staging / "pythonfmu"
+    dst.mkdir()
+    for f in sorted(src.glob("*.py")):
+        shutil.copy2(f, dst / f.name)
+    return dst
+
+
+def _script(name, fmi):
+    """(path, text or None) of the slave script of ``name`` for FMI version ``fmi``."""
+    script = fmu_sources() / f"{name}.py"
+    return script, (fmi3_source(name) if fmi == 3 else None)
+
+
+def build_fmu(name, out_dir, fmi=2):
     """Build ``<out_dir>/<name>.fmu`` from ``fmu_src/<name>.py``.
 
     Parameters
     ----------
     name : str
-        One of :data:`pneumo_fmu.fmi.interface.ALL_FMU_NAMES`.
+        One of :data:`pneumo_fmu.fmi.interface.ALL_FMU_NAMES` (FMI 2.0), or of
+        :data:`~pneumo_fmu.fmi.interface.FMU_NAMES` (FMI 3.0).
     out_dir : str or Path
+    fmi : {2, 3}
+        FMI version: 2.0 with pythonfmu, 3.0 with pythonfmu3 (:func:`fmi3_source`).
 
     Returns
     -------
     Path
         The FMU.
     """
-    if name not in ALL_FMU_NAMES:
-        raise ValueError(f"FMU {name!r} is not one of {', '.join(ALL_FMU_NAMES)}")
-    from pythonfmu.builder import FmuBuilder
+    names = FMU_NAMES if fmi == 3 else ALL_FMU_NAMES
+    if fmi not in (2, 3):
+        raise ValueError(f"FMI version {fmi!r} is not 2 or 3")
+    if name not in names:
+        raise ValueError(f"FMU {name!r} is not one of {', '.join(names)} (FMI {fmi})")
+    if fmi == 3:
+        from pythonfmu3.builder import FmuBuilder
+    else:
+        from pythonfmu.builder import FmuBuilder
 
-    _check_relative_only(fmu_sources() / f"{name}.py")
-    script = fmu_sources() / f"{name}.py"
+    script, source = _script(name, fmi)
+    _check_relative_only(script, source)
     out_dir = Path(out_dir).resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
-    digest = content_hash(script)
+    digest = content_hash(script, source)
     module = f"{name}_{digest}"
     bundle = f"pneumo_fmu_{name}_{digest}"
     staging = Path(tempfile.mkdtemp(prefix=f"pneumo_fmu_build_{name}_"))
     try:
         staged = staging / f"{module}.py"
-        staged.write_text(rewrite_imports(script.read_text(), "pneumo_fmu", bundle))
+        text = script.read_text() if source is None else source
+        staged.write_text(rewrite_imports(text, "pneumo_fmu", bundle))
         pkg = staging / bundle
         pkg.mkdir()
-        for f in _package_files(script):
+        for f in _package_files(script, source):
             dst = pkg / f.relative_to(PACKAGE_DIR)
             dst.parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(f, dst)
         manifest = staging / "bundle_manifest.json"
         manifest.write_text(
-            json.dumps({"fmu": name, "slave_module": module, "bundle": bundle, "hash": digest})
+            json.dumps({"fmu": name, "slave_module": module, "bundle": bundle, "hash": digest,
+                        **({"fmiVersion": "3.0"} if fmi == 3 else {})})
         )
+        project = [pkg, manifest] + ([_stage_pythonfmu(staging)] if fmi == 3 else [])
         # the builder writes <dest>/<class name>.fmu; build into the staging folder and move
         # the finished FMU into place, so out_dir never holds a half-built FMU
-        fmu = Path(FmuBuilder.build_FMU(staged, dest=staging, project_files=[pkg, manifest]))
+        fmu = Path(FmuBuilder.build_FMU(staged, dest=staging, project_files=project))
         with zipfile.ZipFile(fmu) as z:
             md = z.read("modelDescription.xml")
         # pythonfmu draws a time-based GUID at each build: derive it from the content
         # instead, so that two builds of one commit give the same bytes (the binary does
         # not check it; the master compares it with the manifest's)
         guid = str(uuid.uuid5(uuid.NAMESPACE_URL, f"pneumo-fmu:{name}:{digest}"))
+        # (the FMI 3.0 variant has its own digest: its generated script differs)
         info = json.loads(manifest.read_text())
         info["guid"] = guid  # lets a master detect a modelDescription from another build
+        patch = patch_model_description3 if fmi == 3 else patch_model_description
         normalize_zip(fmu, {
-            "modelDescription.xml": patch_model_description(
-                md, TABLES[name], DEFAULT_EXPERIMENTS[name], guid=guid
-            ),
+            "modelDescription.xml": patch(md, TABLES[name], DEFAULT_EXPERIMENTS[name],
+                                          guid=guid),
         })
         # the SHA-256 of every other file of the FMU, checked by the master before it loads
         # one (an edited physics module or binary is refused, not run)
@@ -544,13 +718,17 @@ def bundled_hash(fmu):
         return None
 
 
-def needs_build(out_dir, names=ALL_FMU_NAMES):
+def needs_build(out_dir, names=None, fmi=2):
     """Names of the FMUs in ``out_dir`` that are missing or were built from other sources.
 
     A file that is not an FMU built by this project (unreadable, corrupt, or without its
     manifest) is never listed: it is not overwritten, and loading it gives a clear error.
+    ``names`` defaults to every FMU of FMI version ``fmi`` (the FMI 3.0 variants are the
+    three of the loop).
     """
     out_dir = Path(out_dir)
+    if names is None:
+        names = FMU_NAMES if fmi == 3 else ALL_FMU_NAMES
     todo = []
     for name in names:
         path = out_dir / f"{name}.fmu"
@@ -558,12 +736,17 @@ def needs_build(out_dir, names=ALL_FMU_NAMES):
             todo.append(name)
             continue
         digest = bundled_hash(path)
-        if digest is not None and digest != content_hash(fmu_sources() / f"{name}.py"):
+        if digest is not None and digest != content_hash(*_script(name, fmi)):
             todo.append(name)
     return todo
 
 
-def build_all(out_dir="dist", only_if_needed=False):
+def fmi3_dir(out_dir):
+    """Folder of the FMI 3.0 variants built with the FMI 2.0 FMUs of ``out_dir``."""
+    return Path(out_dir) / FMI3_DIR
+
+
+def build_all(out_dir="dist", only_if_needed=False, fmi="2"):
     """Build every FMU into ``out_dir``: the three of the loop and the closed loop.
 
     Parameters
@@ -571,15 +754,31 @@ def build_all(out_dir="dist", only_if_needed=False):
     out_dir : str or Path
     only_if_needed : bool
         Rebuild only the FMUs that are missing or whose bundled sources differ.
+    fmi : {"2", "3", "both"}
+        FMI 2.0 FMUs in ``out_dir``, FMI 3.0 variants of the three of the loop in
+        ``out_dir/fmi3/`` (:func:`fmi3_dir`, same file names), or both.
 
     Returns
     -------
     dict
-        ``{name: Path}`` of the FMUs (:data:`~.interface.ALL_FMU_NAMES`).
+        ``{name: Path}`` of the FMUs: FMI 2.0 (:data:`~.interface.ALL_FMU_NAMES`) unless
+        ``fmi`` is "3" (FMI 3.0, :data:`~.interface.FMU_NAMES`).
         ``PneumaticServo.ssp``, the SSP package wiring the three, is written beside them;
         every archive is reproducible (:mod:`.reproducible`).
     """
+    fmi = str(fmi)
+    if fmi not in FMI_CHOICES:
+        raise ValueError(f"fmi = {fmi!r} is not one of {', '.join(FMI_CHOICES)}")
     out_dir = Path(out_dir)
+    built = {}
+    if fmi in ("3", "both"):
+        d3 = fmi3_dir(out_dir)
+        todo = needs_build(d3, fmi=3) if only_if_needed else list(FMU_NAMES)
+        for name in todo:
+            build_fmu(name, d3, fmi=3)
+        built = {name: d3 / f"{name}.fmu" for name in FMU_NAMES}
+    if fmi == "3":
+        return built
     todo = needs_build(out_dir) if only_if_needed else list(ALL_FMU_NAMES)
     for name in todo:
         build_fmu(name, out_dir)

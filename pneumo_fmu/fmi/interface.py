@@ -52,6 +52,7 @@ __all__ = [
     "SERVO_SOURCES",
     "ALL_FMU_NAMES",
     "VALVE_MODELS",
+    "ENUMERATIONS",
     "start_values",
     "servo_config",
 ]
@@ -439,6 +440,21 @@ TABLES = {
     "SlidingModeController": CONTROLLER_VARIABLES,
     "ReferenceTrajectory": TRAJECTORY_VARIABLES,
     SERVO_NAME: SERVO_VARIABLES,
+}
+
+#: Integer parameters of the three FMUs whose values are codes of named choices:
+#: ``{FMI name: {item: code}}``. The FMI 3.0 FMUs declare them as Enumerations of these items,
+#: the FMI 2.0 FMUs as Integers (same codes, same ranges).
+ENUMERATIONS = {
+    "valve_model": VALVE_MODELS,
+    "law": LAWS,
+    "accel": ACCEL_CODES,
+    "pressure_law": PRESSURE_LAWS,
+    "discretization": DISCRETIZATIONS,
+    "differentiator": DIFFERENTIATORS,
+    "observer": OBSERVERS,
+    "scenario": SCENARIO_CODES,
+    "pressure_reference": PRESSURE_REFERENCES,
 }
 
 #: Wiring of the coupling (docs/design.md, "Coupling semantics"):

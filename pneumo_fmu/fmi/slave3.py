@@ -1,0 +1,156 @@
+"""The FMI 3.0 face of a table slave: pythonfmu3 registration and calls over the same runtime.
+
+Each FMI 3.0 FMU is its FMI 2.0 slave class (``fmu_src/<Name>.py``) with :class:`Fmi3Table`
+in front and pythonfmu3's ``Fmi3Slave`` behind (``build`` generates the three-line class),
+so the FMI 2.0 calling rules, the bad-input handling and the FMU state of
+:class:`pneumo_fmu.fmi.slave.TableSlave` run unchanged: this module only maps the variable
+table onto FMI 3.0 types and renames the calls in the messages. It imports ``pythonfmu``'s
+pure-Python package too (``slave`` does), which the builder bundles next to ``pythonfmu3``.
+
+Facts about pythonfmu3 0.3.4 relied on here (checked against its sources, docs/fmi3.md):
+
+- ``fmi3GetFloat64`` / ``fmi3SetFloat64`` / ``fmi3GetInt64`` / ``fmi3SetInt64`` call
+  ``get_float64`` / ``set_float64`` / ``get_int64`` / ``set_int64`` with lists, as pythonfmu
+  does ``get_real`` and friends; an Enumeration goes through the Int64 pair;
+- ``fmi3DoStep`` calls ``do_step(t, h)``: False gives fmi3Discard with ``lastSuccessfulTime``
+  = t, True fmi3OK; an exception gives fmi3Fatal and the wrapper drops its Python objects
+  (the instance must not be called nor freed afterwards), as in pythonfmu;
+- ``fmi3EnterInitializationMode`` drops its ``startTime``: no ``setup_experiment`` reaches
+  Python, so an FMI 3.0 instance starts at t = 0 and its first doStep must be at 0;
+- ``fmi3GetFMUState`` keeps the object ``_get_fmu_state`` returns, ``fmi3SetFMUState``
+  passes it back, and the serialisation calls the class's ``_fmu_state_to_bytes`` /
+  ``_fmu_state_from_bytes`` (JSON, as pythonfmu);
+- ``fmi3Reset`` makes a new Python slave object; ``fmi3EnterConfigurationMode`` never
+  reaches Python (the FMUs have no structural parameters).
+"""
+
+from __future__ import annotations
+
+import re
+
+from pythonfmu3 import Enumeration, Fmi3Slave, Float64, Int64
+from pythonfmu3.enums import Fmi3Causality, Fmi3Initial, Fmi3Variability
+from pythonfmu3.fmi3slave import Fmi3SlaveBase
+from pythonfmu3.variable_types import EnumerationType
+
+from .interface import ENUMERATIONS
+from .slave import TableSlave, attribute_name
+
+__all__ = ["Fmi3Slave", "Fmi3Table", "fmi3_message", "enumeration_type_name"]
+
+#: FMI 2.0 names in the shared runtime's messages and their FMI 3.0 counterparts.
+_RENAMED = {
+    "fmi2GetReal": "fmi3GetFloat64",
+    "fmi2SetReal": "fmi3SetFloat64",
+    "fmi2GetInteger": "fmi3GetInt64",
+    "fmi2SetInteger": "fmi3SetInt64",
+    "fmi2GetFMUstate": "fmi3GetFMUState",
+    "fmi2SetFMUstate": "fmi3SetFMUState",
+    "fmi2SetupExperiment": "fmi3EnterInitializationMode",
+    "fmi2Reset": "fmi3Reset",
+    "stepComplete": "stepMode",
+    "(Real)": "(Float64)",
+    "(Integer)": "(Int64)",
+    "not a Real": "not a Float64",
+    "not a Integer": "not an Int64",
+    "an Integer": "an Int64",
+}
+_FMI2_NAME = re.compile("|".join(re.escape(k) for k in _RENAMED) + r"|\bfmi2(?=[A-Z])")
+
+
+def fmi3_message(text):
+    """The runtime's FMI 2.0 wording of ``text`` in FMI 3.0 names (calls, state, types)."""
+    return _FMI2_NAME.sub(lambda m: _RENAMED.get(m.group(0), "fmi3"), text)
+
+
+def enumeration_type_name(var_name):
+    """Name of the EnumerationType of an enumerated variable: ``valve_model`` -> ``ValveModel``."""
+    return "".join(part.capitalize() for part in re.split(r"[._]", var_name))
+
+
+def _enum_type(var_name):
+    codes = ENUMERATIONS[var_name]
+    kind = EnumerationType(enumeration_type_name(var_name), values=())
+    for item, code in sorted(codes.items(), key=lambda kv: kv[1]):
+        kind.add_value(item, code)
+    return kind
+
+
+class Fmi3Table:
+    """Put in front of a :class:`~pneumo_fmu.fmi.slave.TableSlave` subclass, with
+    ``Fmi3Slave`` behind it: ``class Name(Fmi3Table, Name, Fmi3Slave)``.
+
+    Registers the table as Float64, Int64 and Enumeration variables (the codes of
+    :data:`~pneumo_fmu.fmi.interface.ENUMERATIONS`), routes pythonfmu3's calls to the
+    runtime's, and gives every message FMI 3.0 names.
+    """
+
+    FMI_VERSION = 3
+
+    def __init__(self, **kwargs):
+        # what Fmi3SlaveBase.__init__ sets beyond Fmi2Slave.__init__ (which does not chain)
+        self.type_definitions = {}
+        self.units = {}
+        self.event_indicators = []
+        super().__init__(**kwargs)
+
+    # -- registration and XML: pythonfmu3's, not pythonfmu's ---------------------------------
+    log_categories = Fmi3SlaveBase.log_categories
+    register_variable = Fmi3SlaveBase.register_variable
+    to_xml = Fmi3SlaveBase.to_xml
+    log = Fmi3SlaveBase.log
+
+    def _register(self, var):
+        attr = attribute_name(var.name)
+        pytype = float if var.type == "Real" else int
+        setattr(self, attr, pytype(var.start if var.start is not None else 0))
+        initial = var.effective_initial
+        common = dict(
+            causality=Fmi3Causality[var.causality],
+            variability=Fmi3Variability[var.variability],
+            initial=Fmi3Initial[initial] if initial else None,
+            description=var.full_description,
+            getter=lambda attr=attr: getattr(self, attr),
+            setter=lambda value, attr=attr, pytype=pytype: setattr(self, attr, pytype(value)),
+        )
+        kind = None
+        if var.type == "Real":
+            fmi_var = Float64(var.name, unit=var.unit, **common)
+        elif var.name in ENUMERATIONS:
+            kind = _enum_type(var.name)
+            fmi_var = Enumeration(var.name, **common)
+        else:
+            fmi_var = Int64(var.name, **common)
+        self.register_variable(fmi_var, nested=False, var_type=kind)
+
+    # -- the FMI 3.0 calls onto the runtime's ------------------------------------------------
+    def get_float64(self, vrs):
+        return self.get_real(vrs)
+
+    def set_float64(self, vrs, values):
+        self.set_real(vrs, values)
+
+    def get_int64(self, vrs):
+        return self.get_integer(vrs)
+
+    def set_int64(self, vrs, values):
+        self.set_integer(vrs, values)
+
+    def _refuse(self, function, allowed):
+        exc = super()._refuse(function, allowed)
+        return type(exc)(fmi3_message(str(exc)))
+
+    def _bad_reference(self, function, vr, kind, setting):
+        exc = super()._bad_reference(function, vr, kind, setting)
+        return type(exc)(fmi3_message(str(exc)))
+
+    def _discard(self, message):
+        return super()._discard(fmi3_message(message))
+
+    def _set_fmu_state(self, state):
+        try:
+            super()._set_fmu_state(state)
+        except ValueError as exc:
+            raise ValueError(fmi3_message(str(exc))) from None
+
+
