@@ -26,6 +26,11 @@ thousands of runs (a library copy can never be unloaded: loading one per run gre
 The loop itself runs in the compiled extension ``pneumo_fmu.engines._cosim`` where it was
 built (the FMI functions called through their pointers, the record filled in place), and
 through ctypes otherwise; both give the same doubles.
+
+``fmi=3`` runs the FMI 3.0 variants (``<fmu_dir>/fmi3/``, docs/fmi3.md) through fmpy's
+FMU3Slave with the same coupling, through the ctypes loop (the compiled loop calls FMI 2.0
+functions): fmi3SetFloat64, fmi3GetFloat64 and fmi3DoStep in place of their FMI 2.0
+counterparts, Int64 and Enumeration parameters by fmi3SetInt64.
 """
 
 from __future__ import annotations
@@ -55,6 +60,8 @@ __all__ = ["COUPLINGS", "CoSimulationError", "CoupledSystem", "FmuInstance", "co
            "loaded_fmus", "native_loop_available"]
 
 COUPLINGS = ("gauss-seidel", "jacobi")
+#: FMI versions the master runs.
+FMI_VERSIONS = (2, 3)
 STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 
@@ -106,6 +113,17 @@ def _shared_callbacks():
 
 
 atexit.register(finalize_pythonfmu_libraries)
+
+
+def _fmi3_logger(instance_name):
+    """fmi3LogMessageCallback of one instance name: FMI 3.0 passes the instance environment,
+    not the name, and fmpy passes a null environment, so each name has its own callback (an
+    idle instance is taken again by its name only, so it logs into the right sink)."""
+    def log_message(env, status, category, message):
+        text = message.decode("utf-8", "replace") if message else ""
+        _LOG_SINKS.get(instance_name, []).append((int(status), text))
+
+    return log_message
 
 
 def _bundled_guid(unzipdir):
@@ -176,13 +194,17 @@ class _LoadedFmu:
             self.remove_dir()
             raise CoSimulationError(f"{what}: {path} has no co-simulation interface")
         self.variables = {v.name: v for v in self.md.modelVariables}
+        self.fmi = 3 if self.md.fmiVersion.startswith("3") else 2
 
     def new_slave(self, instance_name):
         """A fresh fmpy FMU2Slave on this extraction (the library is loaded once: the loader
         counts references to the same file)."""
-        from fmpy.fmi2 import FMU2Slave
+        if self.fmi == 3:
+            from fmpy.fmi3 import FMU3Slave as FMUSlave
+        else:
+            from fmpy.fmi2 import FMU2Slave as FMUSlave
 
-        return FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
+        return FMUSlave(guid=self.md.guid, unzipDirectory=self.unzipdir,
                          modelIdentifier=self.md.coSimulation.modelIdentifier,
                          instanceName=instance_name)
 
@@ -260,7 +282,10 @@ def _free_slave(slave):
     nothing for the exit to do.
     """
     try:
-        slave.fmi2FreeInstance(slave.component)
+        if hasattr(slave, "fmi3FreeInstance"):
+            slave.fmi3FreeInstance(slave.component)
+        else:
+            slave.fmi2FreeInstance(slave.component)
         try:
             hook = slave.dll.finalizePythonInterpreter
         except AttributeError:  # not a pythonfmu binary, or another version
@@ -295,10 +320,11 @@ class FmuInstance:
     already, and fmi2FreeInstance would release it a second time.
 
     ``unique=True`` gives the instance another name (``Name#2``, ...) when one of that name
-    is alive (another run in another thread).
+    is alive (another run in another thread). ``fmi`` (2 or 3), when given, is the FMI
+    version the file must have; FMI 3.0 files run through fmpy's FMU3Slave.
     """
 
-    def __init__(self, path, instance_name, expected_model=None, unique=False):
+    def __init__(self, path, instance_name, expected_model=None, unique=False, fmi=None):
         self.path = Path(path)
         self.name = instance_name
         self.log = []
@@ -318,6 +344,11 @@ class FmuInstance:
                     f"{instance_name}: {self.path} holds model {loaded.md.modelName!r}, "
                     f"expected {expected_model!r}"
                 )
+            if fmi is not None and loaded.fmi != fmi:
+                raise CoSimulationError(
+                    f"{instance_name}: {self.path} is an FMI {loaded.md.fmiVersion} FMU, "
+                    f"expected FMI {fmi}: FMI 3.0 variants are in the fmi3/ folder of "
+                    "pneumo-fmu build (docs/fmi3.md)", infrastructure=True)
             with _NAMES_LOCK:
                 if unique:  # another run (another thread) may use the plain name
                     n = 1
@@ -334,10 +365,15 @@ class FmuInstance:
             self._fmu = loaded.take_idle(instance_name)
         self.md = loaded.md
         self.variables = loaded.variables
+        self.fmi = loaded.fmi
         if self._fmu is None:
             try:
                 self._fmu = loaded.new_slave(instance_name)
-                self._fmu.instantiate(callbacks=_shared_callbacks(), loggingOn=True)
+                if self.fmi == 3:
+                    self._fmu.instantiate(loggingOn=True,
+                                          logMessage=_fmi3_logger(instance_name))
+                else:
+                    self._fmu.instantiate(callbacks=_shared_callbacks(), loggingOn=True)
             except Exception as exc:
                 self.close()
                 raise CoSimulationError(
@@ -395,13 +431,15 @@ class FmuInstance:
         for n in values:
             self.vr(n)  # a missing variable is a clear error
         reals = [(self.vr(n), float(v)) for n, v in values.items()
-                 if self.variables[n].type == "Real"]
+                 if self.variables[n].type in ("Real", "Float64")]
         ints = [(self.vr(n), int(v)) for n, v in values.items()
-                if self.variables[n].type == "Integer"]
+                if self.variables[n].type in ("Integer", "Int64", "Enumeration")]
+        set_real, set_int = (("setFloat64", "setInt64") if self.fmi == 3
+                             else ("setReal", "setInteger"))
         if reals:
-            self.call_raw("setReal", [r for r, _ in reals], [v for _, v in reals])
+            self.call_raw(set_real, [r for r, _ in reals], [v for _, v in reals])
         if ints:
-            self.call_raw("setInteger", [r for r, _ in ints], [v for _, v in ints])
+            self.call_raw(set_int, [r for r, _ in ints], [v for _, v in ints])
 
     def get(self, names):
         """Values of Real variables, in order."""
@@ -412,12 +450,23 @@ class FmuInstance:
                                     "returned fatal earlier (FMI 2.0 allows no further call)")
         vrs = (fmi2ValueReference * len(names))(*[self.vr(n) for n in names])
         out = (fmi2Real * len(names))()
-        self.check(self.dll.fmi2GetReal(self.component, vrs, len(names), out), "fmi2GetReal")
+        if self.fmi == 3:
+            self.check(self.dll.fmi3GetFloat64(self.component, vrs, len(names), out,
+                                               len(names)), "fmi3GetFloat64")
+        else:
+            self.check(self.dll.fmi2GetReal(self.component, vrs, len(names), out),
+                       "fmi2GetReal")
         return list(out)
 
     # -- life cycle ------------------------------------------------------------------------------
     def initialize(self, parameters, start_time=0.0, stop_time=None):
         """Set up the experiment, set the parameters and initialise."""
+        if self.fmi == 3:
+            self.set(parameters)
+            self.call_raw("enterInitializationMode", None, start_time, stop_time)
+            self.call_raw("exitInitializationMode")
+            self._initialized = True
+            return
         self.call_raw("setupExperiment", None, start_time, stop_time)
         self.set(parameters)
         self.call_raw("enterInitializationMode")
@@ -426,13 +475,15 @@ class FmuInstance:
 
     def io(self, inputs, outputs, buffer=None, in_at=0, out_at=None):
         """Fast exchange with pre-built value references (see :class:`_IO`)."""
-        return _IO(self, inputs, outputs, buffer, in_at, out_at)
+        return (_IO3 if self.fmi == 3 else _IO)(self, inputs, outputs, buffer, in_at, out_at)
 
     def io_functions(self):
-        """fmi2SetReal, fmi2GetReal and fmi2DoStep of the library, GIL held (made once)."""
+        """fmi2SetReal, fmi2GetReal and fmi2DoStep of the library (or their FMI 3.0
+        counterparts), GIL held (made once)."""
         loaded = self._loaded
         if loaded.io_functions is None:
-            loaded.io_functions = _gil_holding_functions(self.dll)
+            make = _gil_holding_functions3 if self.fmi == 3 else _gil_holding_functions
+            loaded.io_functions = make(self.dll)
         return loaded.io_functions
 
     def close(self):
@@ -544,6 +595,59 @@ class _IO:
         return self.buffer[self._out_at:self._out_at + self.n_out]
 
 
+class _IO3(_IO):
+    """:class:`_IO` over fmi3SetFloat64, fmi3GetFloat64 and fmi3DoStep (no compiled loop)."""
+
+    def __init__(self, *args):
+        super().__init__(*args)
+        from fmpy.fmi3 import fmi3Boolean, fmi3Float64
+
+        flags = [fmi3Boolean() for _ in range(3)]
+        self._last = fmi3Float64()
+        self._step_out = [ctypes.byref(f) for f in flags] + [ctypes.byref(self._last)]
+        self._terminate = flags[1]
+
+    def set(self):
+        status = self._set(self.c, self.vr_in, self.n_in, self._in, self.n_in)
+        if status > 1:
+            self.inst.check(status, "fmi3SetFloat64")
+
+    def get(self):
+        status = self._get(self.c, self.vr_out, self.n_out, self._out, self.n_out)
+        if status > 1:
+            self.inst.check(status, "fmi3GetFloat64")
+
+    def do_step(self, t, h):
+        status = self._step(self.c, t, h, True, *self._step_out)
+        if status > 1:
+            self.inst.check(status, "fmi3DoStep", t)
+        if self._terminate.value:
+            raise CoSimulationError(f"{self.inst.name}: fmi3DoStep at t = {t:.6g} s asked "
+                                    f"to terminate the simulation{self.inst._last_log()}")
+
+    def native_spec(self):  # pragma: no cover - CoupledSystem never asks for FMI 3.0
+        raise NotImplementedError("the compiled loop runs FMI 2.0 FMUs only")
+
+
+def _gil_holding_functions3(dll):
+    """fmi3SetFloat64, fmi3GetFloat64 and fmi3DoStep, GIL held (see
+    :func:`_gil_holding_functions`)."""
+    from fmpy.fmi3 import fmi3Boolean, fmi3Float64, fmi3Instance, fmi3Status, fmi3ValueReference
+
+    lib = ctypes.PyDLL(dll._name)
+    io = [fmi3Instance, ctypes.POINTER(fmi3ValueReference), ctypes.c_size_t,
+          ctypes.POINTER(fmi3Float64), ctypes.c_size_t]
+    flag = ctypes.POINTER(fmi3Boolean)
+    functions = []
+    for name, argtypes in (("fmi3SetFloat64", io), ("fmi3GetFloat64", io),
+                           ("fmi3DoStep", [fmi3Instance, fmi3Float64, fmi3Float64, fmi3Boolean,
+                                           flag, flag, flag, ctypes.POINTER(fmi3Float64)])):
+        f = getattr(lib, name)
+        f.argtypes, f.restype = argtypes, fmi3Status
+        functions.append(f)
+    return functions
+
+
 def _gil_holding_functions(dll):
     """fmi2SetReal, fmi2GetReal and fmi2DoStep of a loaded FMU, called with the GIL held.
 
@@ -592,6 +696,9 @@ class CoupledSystem:
     native : bool, optional
         Step through the compiled loop (True), through ctypes (False), or the compiled loop
         where it was built (None, the default). Both give the same doubles.
+    fmi : {2, 3}
+        FMI version of the FMUs: 2.0 in ``fmu_dir``, 3.0 in ``fmu_dir/fmi3/`` (the ctypes
+        loop; ``native=True`` is refused).
 
     Notes
     -----
@@ -599,14 +706,20 @@ class CoupledSystem:
     """
 
     def __init__(self, config=None, fmu_dir="dist", coupling="gauss-seidel", record=None,
-                 fmus=None, native=None):
+                 fmus=None, native=None, fmi=2):
         self.config = SimulationConfig() if config is None else config
         if coupling not in COUPLINGS:
             raise ValueError(f"coupling {coupling!r} is not one of {', '.join(COUPLINGS)}")
+        if fmi not in FMI_VERSIONS:
+            raise ValueError(f"fmi = {fmi!r} is not one of {', '.join(map(str, FMI_VERSIONS))}")
+        if native and fmi == 3:
+            raise ValueError("native=True: the compiled loop runs FMI 2.0 FMUs only; FMI 3.0 "
+                             "runs through ctypes (native=False or None)")
         if native and _cosim is None:
             raise ValueError("native=True: the compiled loop pneumo_fmu.engines._cosim is not "
                              "built on this installation")
-        self.native = _cosim is not None if native is None else bool(native)
+        self.fmi = fmi
+        self.native = (_cosim is not None and fmi == 2) if native is None else bool(native)
         self.coupling = coupling
         self.outputs = {name: _outputs(name) for name in FMU_NAMES}
         known = [n for name in FMU_NAMES for n in self.outputs[name]]
@@ -616,7 +729,8 @@ class CoupledSystem:
                 raise ValueError(
                     f"cannot record {n!r}: not an output of the FMUs ({', '.join(known)})"
                 )
-        self.paths = {name: Path(fmu_dir) / f"{name}.fmu" for name in FMU_NAMES}
+        folder = Path(fmu_dir) / "fmi3" if fmi == 3 else Path(fmu_dir)
+        self.paths = {name: folder / f"{name}.fmu" for name in FMU_NAMES}
         self.paths.update(fmus or {})
         self.params = start_values(self.config)
         self.Ts = self.config.Ts
@@ -629,7 +743,7 @@ class CoupledSystem:
         try:
             for name in FMU_NAMES:
                 self.inst[name] = self._stack.enter_context(
-                    FmuInstance(self.paths[name], name, name, unique=True))
+                    FmuInstance(self.paths[name], name, name, unique=True, fmi=self.fmi))
             self._wire()
             self.initialize()
         except BaseException:
@@ -795,14 +909,15 @@ class CoupledSystem:
         return row
 
     def get_state(self):
-        """``fmi2GetFMUstate`` of each FMU, with the master's own exchange state."""
-        states = {n: self.inst[n].call_raw("getFMUstate") for n in FMU_NAMES}
+        """``fmi2GetFMUstate`` (``fmi3GetFMUState``) of each FMU, with the master's own
+        exchange state."""
+        states = {n: self.inst[n].call_raw(self._state_call("get")) for n in FMU_NAMES}
         return {"fmus": states, "k": self.k, "values": self.values.copy()}
 
     def set_state(self, state):
         """Restore a state returned by :meth:`get_state`."""
         for n in FMU_NAMES:
-            self.inst[n].call_raw("setFMUstate", state["fmus"][n])
+            self.inst[n].call_raw(self._state_call("set"), state["fmus"][n])
         self.k = state["k"]
         self.values[:] = state["values"]
         if self.coupling == "jacobi":
@@ -812,7 +927,11 @@ class CoupledSystem:
     def free_state(self, state):
         """Release the FMU states of :meth:`get_state`."""
         for n in FMU_NAMES:
-            self.inst[n].call_raw("freeFMUstate", state["fmus"][n])
+            self.inst[n].call_raw(self._state_call("free"), state["fmus"][n])
+
+    def _state_call(self, verb):
+        """fmpy's name of the FMU-state function ``verb`` (its case differs in FMI 3.0)."""
+        return f"{verb}FMUState" if self.fmi == 3 else f"{verb}FMUstate"
 
     def reset(self):
         """``fmi2Reset`` every FMU, then initialise again with the same parameters."""
@@ -857,7 +976,7 @@ def _watch_signals():
 
 
 def co_simulate(config=None, fmu_dir="dist", coupling="gauss-seidel", record=None, fmus=None,
-                stream=None, block=10000, native=None):
+                stream=None, block=10000, native=None, fmi=2):
     """Co-simulate the three FMUs from t = 0 to the configuration's stop time.
 
     Parameters
@@ -880,6 +999,8 @@ def co_simulate(config=None, fmu_dir="dist", coupling="gauss-seidel", record=Non
     native : bool, optional
         The compiled loop (True), the ctypes loop (False) or the compiled one where it was
         built (None): see :class:`CoupledSystem`.
+    fmi : {2, 3}
+        Run the FMI 2.0 FMUs of ``fmu_dir`` or their FMI 3.0 variants in ``fmu_dir/fmi3/``.
 
     Returns
     -------
@@ -887,15 +1008,16 @@ def co_simulate(config=None, fmu_dir="dist", coupling="gauss-seidel", record=Non
         ``data`` is a structured array with ``time`` first and the recorded variables.
     """
     with _watch_signals():
-        return _co_simulate(config, fmu_dir, coupling, record, fmus, stream, block, native)
+        return _co_simulate(config, fmu_dir, coupling, record, fmus, stream, block, native,
+                            fmi)
 
 
-def _co_simulate(config, fmu_dir, coupling, record, fmus, stream, block, native):
+def _co_simulate(config, fmu_dir, coupling, record, fmus, stream, block, native, fmi=2):
     start = _time.perf_counter()
     if stream is None:  # refused up front, not a MemoryError after the FMUs are loaded
         (SimulationConfig() if config is None else config).check_memory(
             1 + (len(RESULT_FIELDS) - 1 if record is None else len(record)))
-    with CoupledSystem(config, fmu_dir, coupling, record, fmus, native) as system:
+    with CoupledSystem(config, fmu_dir, coupling, record, fmus, native, fmi) as system:
         names = ["time", *system.record]
         n = system.config.n_steps
         if stream is not None:
