@@ -59,6 +59,10 @@ def build_parser():
                            "closed loop PneumaticServo.fmu) and the SSP package")
     build.add_argument("--out", default="dist", metavar="DIR",
                        help="output folder (default: dist)")
+    build.add_argument("--fmi", choices=("2", "3", "both"), default="both",
+                       help="FMI version: 2 (the four FMUs and the SSP package in DIR), 3 (FMI "
+                       "3.0 variants of the three of the loop in DIR/fmi3/, same file names) "
+                       "or both (default: both)")
     build.set_defaults(func=_cmd_build)
 
     sim = sub.add_parser("simulate", help="run the closed loop and print its metrics")
@@ -71,6 +75,9 @@ def build_parser():
     sim.add_argument("--coupling", choices=("gauss-seidel", "jacobi"), default=None,
                      help="master algorithm of the fmu engine (default: gauss-seidel; "
                      "libcosim and ecos are always jacobi)")
+    sim.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                     help="FMI version of the FMUs the fmu and ecos engines run: 2, or 3 "
+                     "(the FMI 3.0 variants in FMU_DIR/fmi3/) (default: 2)")
     sim.add_argument("--isolated", action="store_true",
                      help="ecos engine: run each FMU in its own proxyfmu process")
     sim.add_argument("--fmu-dir", default="dist", metavar="DIR",
@@ -137,6 +144,9 @@ def build_parser():
     val.add_argument("--junit", default=None, metavar="FILE",
                      help="also write a JUnit XML report, one test case per FMU check and "
                      "per reference comparison (for CI)")
+    val.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                     help="check the FMI 2.0 FMUs of FMU_DIR, or the FMI 3.0 variants in "
+                     "FMU_DIR/fmi3/ against the same reference results (default: 2)")
     val.set_defaults(func=_cmd_validate)
 
     from .fmi.hostenv import SHELLS
@@ -197,15 +207,19 @@ def _format_metrics(metrics):
 def _cmd_build(args):
     from .fmi.build import build_all
 
-    for path in build_all(args.out).values():
+    if args.fmi == "both":
+        built = [*build_all(args.out, fmi="3").values(), *build_all(args.out).values()]
+    else:
+        built = build_all(args.out, fmi=args.fmi).values()
+    for path in built:
         print(f"built {path}")
     return 0
 
 
-def _ensure_fmus(fmu_dir):
+def _ensure_fmus(fmu_dir, fmi=2):
     from .fmi.build import ensure_fmus
 
-    ensure_fmus(fmu_dir, echo=lambda line: print(line, file=sys.stderr))
+    ensure_fmus(fmu_dir, echo=lambda line: print(line, file=sys.stderr), fmi=fmi)
 
 
 def _check_output_path(option, value):
@@ -231,6 +245,10 @@ def _cmd_simulate(args):
         raise UsageError(f"--coupling {args.coupling} does not apply to the {args.engine} "
                          "engine" + (" (its fixed-step algorithm is jacobi)"
                                      if args.engine in jacobi_only else ""))
+    if args.fmi == 3 and args.engine not in ("fmu", "ecos"):
+        raise UsageError(f"--fmi 3 applies to the fmu and ecos engines, not {args.engine}"
+                         + (" (libcosim imports FMI 1.0 and 2.0 only)"
+                            if args.engine == "libcosim" else ""))
     if args.isolated and args.engine != "ecos":
         raise UsageError(f"--isolated applies to the ecos engine, not {args.engine}")
     coupling = args.coupling or ("jacobi" if args.engine in jacobi_only else "gauss-seidel")
@@ -249,13 +267,13 @@ def _cmd_simulate(args):
     elif args.engine == "ecos":
         from .engines.ecos import simulate_ecos
 
-        _ensure_fmus(args.fmu_dir)
-        result = simulate_ecos(config, args.fmu_dir, isolated=args.isolated)
+        _ensure_fmus(args.fmu_dir, args.fmi)
+        result = simulate_ecos(config, args.fmu_dir, isolated=args.isolated, fmi=args.fmi)
     else:
         from .engines.master import co_simulate
 
-        _ensure_fmus(args.fmu_dir)
-        result = co_simulate(config, args.fmu_dir, coupling)
+        _ensure_fmus(args.fmu_dir, args.fmi)
+        result = co_simulate(config, args.fmu_dir, coupling, fmi=args.fmi)
     metrics = result.metrics
     if args.out is not None:
         from .results import write_csv
@@ -271,6 +289,8 @@ def _cmd_simulate(args):
         print(json.dumps(clean))
     else:
         engine = args.engine if args.engine == "reference" else f"{args.engine} ({coupling})"
+        if args.fmi == 3:
+            engine += ", FMI 3.0"
         print(
             f"{PROG} simulate: engine {engine}, preset {args.preset}, law {config.law}, "
             f"scenario {config.scenario}, plant {config.plant}, {config.duration:g} s at "
@@ -294,13 +314,16 @@ def _cmd_env(args):
 def _cmd_validate(args):
     from pathlib import Path
 
+    from .fmi.interface import FMI3_DIR
     from .fmi.validation import validate_in_child, write_junit
 
-    if not any(Path(args.fmu_dir).glob("*.fmu")):
-        _ensure_fmus(args.fmu_dir)
+    folder = Path(args.fmu_dir) / FMI3_DIR if args.fmi == 3 else Path(args.fmu_dir)
+    if not any(folder.glob("*.fmu")):
+        _ensure_fmus(args.fmu_dir, args.fmi)
     # in a child process: an FMU that crashes or exits ends the checks, not this process
     cases = []
-    problems = validate_in_child(args.fmu_dir, args.reference_dir, echo=print, cases=cases)
+    problems = validate_in_child(args.fmu_dir, args.reference_dir, echo=print, cases=cases,
+                                 fmi=args.fmi)
     if args.junit:
         print(f"JUnit report written to {write_junit(cases, args.junit)}")
     print(f"{len(problems)} problem(s)")

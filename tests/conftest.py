@@ -13,6 +13,17 @@ def fmu_dir(tmp_path_factory):
     return out
 
 
+@pytest.fixture(scope="session")
+def fmi3_root(tmp_path_factory):
+    """A folder whose ``fmi3/`` holds the FMI 3.0 variants, built once for the session (apart
+    from ``fmu_dir``, whose listing the reproducibility tests compare)."""
+    from pneumo_fmu.fmi.build import build_all
+
+    out = tmp_path_factory.mktemp("fmus3")
+    build_all(out, fmi="3")
+    return out
+
+
 @contextlib.contextmanager
 def _dask_client(n_workers):
     """A Client on a real LocalCluster as sweeps start it (``local_cluster``), closed after."""

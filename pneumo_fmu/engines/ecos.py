@@ -37,7 +37,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..fmi.interface import CONNECTIONS, FMU_NAMES, TABLES, start_values
+from ..fmi.interface import (
+    CONNECTIONS,
+    ENUMERATIONS,
+    FMI3_DIR,
+    FMU_NAMES,
+    TABLES,
+    start_values,
+)
 from ..model.config import RESULT_FIELDS, RunResult, SimulationConfig, result_dtype
 from .master import CoSimulationError
 
@@ -160,13 +167,28 @@ def _outputs(name):
     return [v.name for v in TABLES[name] if v.causality == "output"]
 
 
-def _parameter_set(params):
-    """``{"Instance::name": value}`` with Python ints for the Integer parameters."""
+def _parameter_set(params, fmi=2):
+    """``{"Instance::name": value}`` with Python ints for the Integer parameters.
+
+    ecos 0.7.2 skips FMI 3.0 Enumeration variables when it loads an FMU ("unsupported
+    type"), so it cannot set them: with ``fmi=3`` an enumerated parameter at its start value
+    is left out, and another value is refused with that reason, not run with the start.
+    """
     out = {}
     for name, values in params.items():
-        types = {v.name: v.type for v in TABLES[name]}
+        table = {v.name: v for v in TABLES[name]}
         for var, value in values.items():
-            out[f"{name}::{var}"] = int(value) if types[var] == "Integer" else float(value)
+            if fmi == 3 and var in ENUMERATIONS:
+                if int(value) != table[var].start:
+                    codes = {c: n for n, c in ENUMERATIONS[var].items()}
+                    raise CoSimulationError(
+                        f"{name}::{var} = {int(value)} ({codes.get(int(value), '?')}): ecos "
+                        "0.7.2 cannot set the FMI 3.0 Enumeration variables (it skips them "
+                        f"as of unsupported type), so only their start value "
+                        f"{table[var].start} ({codes.get(table[var].start, '?')}) runs there; "
+                        "use the FMI 2.0 FMUs in ecos, or the fmu engine with --fmi 3")
+                continue
+            out[f"{name}::{var}"] = int(value) if table[var].type == "Integer" else float(value)
     return out
 
 
@@ -207,7 +229,7 @@ def _run(models, connections, parameters, identifiers, Ts, n_steps, isolated):
     return rows
 
 
-def simulate_ecos(config=None, fmu_dir="dist", record=None, isolated=False):
+def simulate_ecos(config=None, fmu_dir="dist", record=None, isolated=False, fmi=2):
     """Run the three FMUs in ecos for the config's duration.
 
     Parameters
@@ -221,6 +243,9 @@ def simulate_ecos(config=None, fmu_dir="dist", record=None, isolated=False):
         Output variables to record (default: all of :data:`RESULT_FIELDS` but ``time``).
     isolated : bool
         Run each FMU in its own ``proxyfmu`` process (see the module notes).
+    fmi : {2, 3}
+        Run the FMI 2.0 FMUs of ``fmu_dir``, or the FMI 3.0 variants in ``fmu_dir/fmi3/``
+        (ecos 0.7.2 reads FMI 3.0; it cannot set Enumerations: :func:`_parameter_set`).
 
     Returns
     -------
@@ -242,13 +267,14 @@ def simulate_ecos(config=None, fmu_dir="dist", record=None, isolated=False):
         if n not in owner:
             raise ValueError(
                 f"cannot record {n!r}: not an output of the FMUs ({', '.join(owner)})")
-    models = {name: Path(fmu_dir) / f"{name}.fmu" for name in FMU_NAMES}
+    folder = Path(fmu_dir) / FMI3_DIR if fmi == 3 else Path(fmu_dir)
+    models = {name: folder / f"{name}.fmu" for name in FMU_NAMES}
     for name, path in models.items():
         if not path.is_file():
             raise CoSimulationError(f"{name}: FMU {path} does not exist (pneumo-fmu build)")
     connections = [(f"{a}::{x}", f"{b}::{y}") for (a, x), (b, y) in CONNECTIONS]
     start = _time.perf_counter()
-    rows = _run(models, connections, _parameter_set(start_values(config)),
+    rows = _run(models, connections, _parameter_set(start_values(config), fmi),
                 [f"{owner[n]}::{n}" for n in record], config.Ts, config.n_steps, isolated)
     columns = []
     for j, n in enumerate(record):

@@ -47,7 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..fmi.interface import CONNECTIONS, FMU_NAMES, TABLES, start_values
+from ..fmi.interface import CONNECTIONS, FMI3_DIR, FMU_NAMES, TABLES, start_values
 from ..fmi.pythonfmu_exit import finalize_pythonfmu_libraries
 from ..model.config import RESULT_FIELDS, RunResult, SimulationConfig, result_dtype
 
@@ -729,7 +729,7 @@ class CoupledSystem:
                 raise ValueError(
                     f"cannot record {n!r}: not an output of the FMUs ({', '.join(known)})"
                 )
-        folder = Path(fmu_dir) / "fmi3" if fmi == 3 else Path(fmu_dir)
+        folder = Path(fmu_dir) / FMI3_DIR if fmi == 3 else Path(fmu_dir)
         self.paths = {name: folder / f"{name}.fmu" for name in FMU_NAMES}
         self.paths.update(fmus or {})
         self.params = start_values(self.config)

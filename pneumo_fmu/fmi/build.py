@@ -27,7 +27,15 @@ import uuid
 import zipfile
 from pathlib import Path
 
-from .interface import ALL_FMU_NAMES, DEFAULT_EXPERIMENTS, ENUMERATIONS, FMU_NAMES, TABLES, Var
+from .interface import (
+    ALL_FMU_NAMES,
+    DEFAULT_EXPERIMENTS,
+    ENUMERATIONS,
+    FMI3_DIR,
+    FMU_NAMES,
+    TABLES,
+    Var,
+)
 from .reproducible import iso_timestamp, normalize_zip
 
 __all__ = [
@@ -92,8 +100,6 @@ COSIM_FLAGS_FMI3 = {
 #: no variable of the slave (the FMU's time is its doStep arguments), so it is declared in the
 #: modelDescription only, after the table's value references.
 INDEPENDENT_TIME = Var("time", "independent", "continuous", "s", "Simulation time")
-#: Sub-folder of the FMU folder holding the FMI 3.0 variants (same file names as FMI 2.0).
-FMI3_DIR = "fmi3"
 #: Values of ``pneumo-fmu build --fmi``.
 FMI_CHOICES = ("2", "3", "both")
 
@@ -791,7 +797,7 @@ def build_all(out_dir="dist", only_if_needed=False, fmi="2"):
     return {name: out_dir / f"{name}.fmu" for name in ALL_FMU_NAMES}
 
 
-def ensure_fmus(out_dir, echo=None):
+def ensure_fmus(out_dir, echo=None, fmi=2):
     """Build the FMUs into ``out_dir`` that are missing or were built from other sources.
 
     Parameters
@@ -799,15 +805,18 @@ def ensure_fmus(out_dir, echo=None):
     out_dir : str or Path
     echo : callable, optional
         Called with one line naming the FMUs it builds, if any.
+    fmi : {2, 3}
+        The FMI 2.0 FMUs of ``out_dir``, or the FMI 3.0 variants in ``out_dir/fmi3/``.
 
     Returns
     -------
     list of str
         The names of the FMUs built.
     """
-    todo = needs_build(out_dir)
+    folder = fmi3_dir(out_dir) if fmi == 3 else Path(out_dir)
+    todo = needs_build(folder, fmi=fmi)
     if todo:
         if echo:
-            echo(f"building {', '.join(todo)} into {out_dir}/")
-        build_all(out_dir, only_if_needed=True)
+            echo(f"building {', '.join(todo)} into {folder}/")
+        build_all(out_dir, only_if_needed=True, fmi=str(fmi))
     return todo

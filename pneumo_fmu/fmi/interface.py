@@ -46,6 +46,7 @@ __all__ = [
     "CONNECTIONS",
     "DEFAULT_EXPERIMENTS",
     "FMU_NAMES",
+    "FMI3_DIR",
     "GAUSS_SEIDEL_ORDER",
     "SERVO_NAME",
     "SERVO_VARIABLES",
@@ -71,6 +72,9 @@ FMU_NAMES = ("PneumaticPlant", "SlidingModeController", "ReferenceTrajectory")
 GAUSS_SEIDEL_ORDER = ("SlidingModeController", "PneumaticPlant", "ReferenceTrajectory")
 #: The closed loop as one FMU (``fmu_src/PneumaticServo.py``), for tools that import one FMU.
 SERVO_NAME = "PneumaticServo"
+#: Sub-folder of the FMU folder holding the FMI 3.0 variants of :data:`FMU_NAMES` (same file
+#: names as their FMI 2.0 versions; docs/fmi3.md).
+FMI3_DIR = "fmi3"
 #: Every FMU ``pneumo-fmu build`` writes.
 ALL_FMU_NAMES = (*FMU_NAMES, SERVO_NAME)
 #: Codes of the ``plant`` parameter of the closed-loop FMU.

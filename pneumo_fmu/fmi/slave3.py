@@ -28,13 +28,13 @@ from __future__ import annotations
 
 import re
 
-from pythonfmu3 import Enumeration, Fmi3Slave, Float64, Int64
+from pythonfmu3 import Enumeration, Float64, Fmi3Slave, Int64
 from pythonfmu3.enums import Fmi3Causality, Fmi3Initial, Fmi3Variability
 from pythonfmu3.fmi3slave import Fmi3SlaveBase
 from pythonfmu3.variable_types import EnumerationType
 
 from .interface import ENUMERATIONS
-from .slave import TableSlave, attribute_name
+from .slave import attribute_name
 
 __all__ = ["Fmi3Slave", "Fmi3Table", "fmi3_message", "enumeration_type_name"]
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..model.control import LAWS
 from ..model.reference import SCENARIOS
-from .interface import ALL_FMU_NAMES
+from .interface import ALL_FMU_NAMES, FMI3_DIR, FMU_NAMES
 
 __all__ = [
     "REFERENCE_RUNS",
@@ -67,13 +67,14 @@ def reference_file(ref_dir, law, scenario, plant="realistic"):
     return Path(ref_dir) / f"{law}_{scenario}_{plant}.csv"
 
 
-def reference_result(fmu_dir, law, scenario, plant="realistic"):
-    """Co-simulate a reference run through the FMUs and decimate it."""
+def reference_result(fmu_dir, law, scenario, plant="realistic", fmi=2):
+    """Co-simulate a reference run through the FMUs (FMI 2.0, or the FMI 3.0 variants in
+    ``fmu_dir/fmi3/``) and decimate it."""
     from ..engines.master import co_simulate
     from ..model.config import SimulationConfig
 
     config = SimulationConfig(law=law, scenario=scenario, plant=plant)
-    data = co_simulate(config, fmu_dir, record=REFERENCE_COLUMNS).data
+    data = co_simulate(config, fmu_dir, record=REFERENCE_COLUMNS, fmi=fmi).data
     return np.ascontiguousarray(data[::DECIMATE])
 
 
@@ -138,7 +139,7 @@ def write_references(fmu_dir, ref_dir, plants=REFERENCE_PLANTS):
     return written
 
 
-def validate_all(fmu_dir, ref_dir=None, echo=None, cases=None):
+def validate_all(fmu_dir, ref_dir=None, echo=None, cases=None, fmi=2):
     """All problems of the FMUs in ``fmu_dir``: fmpy validation, fmu-manipulation-toolbox's
     checker where it is installed, then reference results.
 
@@ -152,6 +153,9 @@ def validate_all(fmu_dir, ref_dir=None, echo=None, cases=None):
     cases : list, optional
         Receives one :class:`Case` per check (FMU check, reference comparison), for
         :func:`write_junit`.
+    fmi : {2, 3}
+        Check the FMI 2.0 FMUs of ``fmu_dir``, or the FMI 3.0 variants of the three of the
+        loop in ``fmu_dir/fmi3/`` against the same reference results.
 
     Returns
     -------
@@ -168,8 +172,9 @@ def validate_all(fmu_dir, ref_dir=None, echo=None, cases=None):
 
     problems = []
     clock = time.perf_counter
-    for name in ALL_FMU_NAMES:
-        path = Path(fmu_dir) / f"{name}.fmu"
+    folder = Path(fmu_dir) / FMI3_DIR if fmi == 3 else Path(fmu_dir)
+    for name in FMU_NAMES if fmi == 3 else ALL_FMU_NAMES:
+        path = folder / f"{name}.fmu"
         if not path.is_file():
             problems.append(f"{path}: missing")
             cases.append(Case("fmu.validate_fmu", name, [f"{path}: missing"]))
@@ -216,7 +221,7 @@ def validate_all(fmu_dir, ref_dir=None, echo=None, cases=None):
                 continue
             started = clock()
             found = compare_with_reference(
-                reference_result(fmu_dir, law, scenario, plant), read_csv(ref_path), label)
+                reference_result(fmu_dir, law, scenario, plant, fmi), read_csv(ref_path), label)
             cases.append(Case("reference", label, found, clock() - started))
             echo(f"{label} against {ref_path}: {len(found)} problem(s)")
             problems += found
@@ -324,17 +329,17 @@ _RESULT_MARK = "pneumo-fmu-validation-problems: "
 def _child_main(argv=None):
     """Entry point of :func:`validate_in_child`'s process: echo lines, then the problems
     and the checks (as JSON)."""
-    fmu_dir, ref_dir = (argv or sys.argv[1:])[:2]
+    fmu_dir, ref_dir, *fmi = (argv or sys.argv[1:])[:3]
     cases = []
     problems = validate_all(fmu_dir, ref_dir or None, echo=lambda line: print(line, flush=True),
-                            cases=cases)
+                            cases=cases, fmi=int(fmi[0]) if fmi else 2)
     print(_RESULT_MARK + json.dumps({
         "problems": problems,
         "cases": [[c.classname, c.name, c.problems, c.seconds, c.skipped] for c in cases],
     }), flush=True)
 
 
-def validate_in_child(fmu_dir, ref_dir=None, echo=None, cases=None):
+def validate_in_child(fmu_dir, ref_dir=None, echo=None, cases=None, fmi=2):
     """:func:`validate_all` in a child Python process, so that an FMU cannot end this one.
 
     An FMU runs in the process that loads it: one that crashes, or calls ``os._exit``, would
@@ -343,7 +348,7 @@ def validate_in_child(fmu_dir, ref_dir=None, echo=None, cases=None):
 
     Parameters
     ----------
-    fmu_dir, ref_dir, echo
+    fmu_dir, ref_dir, echo, fmi
         As for :func:`validate_all`.
     cases : list, optional
         Receives the child's :class:`Case` of each check, and one failed case
@@ -356,7 +361,7 @@ def validate_in_child(fmu_dir, ref_dir=None, echo=None, cases=None):
     echo = echo or (lambda *a: None)
     cases = [] if cases is None else cases
     cmd = [sys.executable, "-c", "from pneumo_fmu.fmi.validation import _child_main; "
-           "_child_main()", str(fmu_dir), "" if ref_dir is None else str(ref_dir)]
+           "_child_main()", str(fmu_dir), "" if ref_dir is None else str(ref_dir), str(fmi)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
     problems = None
     try:

@@ -1,0 +1,256 @@
+"""The FMI 3.0 variants (issue 16): the same tables, the same runs bit for bit, in fmpy's
+FMU3Slave and in ecos."""
+
+import hashlib
+import json
+import math
+import re
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+from pneumo_fmu.cli import main
+from pneumo_fmu.engines.ecos import simulate_ecos
+from pneumo_fmu.engines.master import (
+    COUPLINGS,
+    CoSimulationError,
+    CoupledSystem,
+    FmuInstance,
+    co_simulate,
+)
+from pneumo_fmu.fmi.build import build_all, fmi3_source
+from pneumo_fmu.fmi.interface import (
+    DEFAULT_EXPERIMENTS,
+    ENUMERATIONS,
+    FMI3_DIR,
+    FMU_NAMES,
+    TABLES,
+)
+from pneumo_fmu.fmi.slave3 import fmi3_message
+from pneumo_fmu.fmi.validation import validate_in_child
+from pneumo_fmu.model.config import SimulationConfig
+from pneumo_fmu.model.params import PLANT_FIDELITIES
+
+
+def _fmu3(root, name):
+    return root / FMI3_DIR / f"{name}.fmu"
+
+
+@pytest.mark.parametrize("name", FMU_NAMES)
+def test_fmi3_fmus_are_clean_under_validate_fmu(fmi3_root, name):
+    assert read_model_description(str(_fmu3(fmi3_root, name))).fmiVersion == "3.0"
+    assert validate_fmu(str(_fmu3(fmi3_root, name))) == []
+
+
+def _fmi3_type(var):
+    if var.type == "Real":
+        return "Float64"
+    return "Enumeration" if var.name in ENUMERATIONS else "Int64"
+
+
+@pytest.mark.parametrize("name", FMU_NAMES)
+def test_model_description_is_the_fmi2_one_from_the_same_table(fmu_dir, fmi3_root, name):
+    md2 = read_model_description(str(fmu_dir / f"{name}.fmu"))
+    md3 = read_model_description(str(_fmu3(fmi3_root, name)))
+    table = TABLES[name]
+    independent = [v for v in md3.modelVariables if v.causality == "independent"]
+    assert [(v.name, v.type, v.unit) for v in independent] == [("time", "Float64", "s")]
+    variables = [v for v in md3.modelVariables if v.causality != "independent"]
+    assert [v.name for v in variables] == [v.name for v in table]
+    units = {u.name for u in md3.unitDefinitions}
+    attrs = ("valueReference", "causality", "variability", "initial", "description", "start",
+             "min", "max")
+    for var, v2, v3 in zip(table, md2.modelVariables, variables, strict=True):
+        assert v3.type == _fmi3_type(var), var.name
+        assert [getattr(v3, a) for a in attrs] == [getattr(v2, a) for a in attrs], var.name
+        if var.type == "Real":
+            assert v3.unit == var.unit and v3.unit in units, var.name
+        if v3.type == "Enumeration":
+            items = {i.name: int(i.value) for i in v3.declaredType.items}
+            assert items == ENUMERATIONS[var.name], var.name
+            assert (int(v3.min), int(v3.max)) == (min(items.values()), max(items.values()))
+    outputs = [v for v in variables if v.causality == "output"]
+    assert outputs and [u.variable for u in md3.outputs] == outputs
+    assert [u.variable for u in md3.initialUnknowns] == outputs  # all calculated
+    assert {k: float(getattr(md3.defaultExperiment, k)) for k in DEFAULT_EXPERIMENTS[name]} \
+        == DEFAULT_EXPERIMENTS[name]
+    cs = md3.coSimulation
+    assert cs.needsExecutionTool and cs.canHandleVariableCommunicationStepSize
+    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
+    assert md3.guid != md2.guid  # its own build, its own instantiation token
+
+
+def test_the_fmi3_script_is_the_fmi2_one_plus_one_class():
+    for name in FMU_NAMES:
+        source = fmi3_source(name)
+        assert source.count(f"\nclass {name}(") == 2
+        assert source.rstrip().endswith(f"__doc__ = {name}.__doc__")
+
+
+@pytest.mark.parametrize("coupling", COUPLINGS)
+@pytest.mark.parametrize("plant", PLANT_FIDELITIES)
+@pytest.mark.parametrize("scenario", ["tracking", "convergence"])
+@pytest.mark.parametrize("law", ["twisting", "prescribed"])
+def test_fmi3_runs_are_bit_identical_to_fmi2(fmu_dir, fmi3_root, law, scenario, plant,
+                                             coupling):
+    # 2.7 s: the tracking reference starts its first move at 2.5 s
+    config = SimulationConfig(law=law, scenario=scenario, plant=plant, stop_time=2.7)
+    two = co_simulate(config, fmu_dir, coupling).data
+    three = co_simulate(config, fmi3_root, coupling, fmi=3).data
+    assert two.dtype == three.dtype and two.shape == three.shape
+    assert two.tobytes() == three.tobytes()
+    assert np.ptp(two["y"]) > 1e-4 and np.ptp(two["u_P"]) > 0.1  # a run, not a rest
+
+
+def test_an_fmi2_file_is_refused_where_fmi3_is_asked(fmu_dir):
+    with pytest.raises(CoSimulationError, match=r"is an FMI 2.0 FMU, expected FMI 3"):
+        co_simulate(SimulationConfig(stop_time=0.01), fmu_dir, fmus={
+            "PneumaticPlant": fmu_dir / "PneumaticPlant.fmu"}, fmi=3)
+    with pytest.raises(ValueError, match="compiled loop runs FMI 2.0 FMUs only"):
+        CoupledSystem(SimulationConfig(), fmu_dir, native=True, fmi=3)
+
+
+@pytest.mark.parametrize("plant", ["realistic", "bench"])
+def test_fmi3_state_save_restore_repeats_the_run_exactly(fmi3_root, plant):
+    with CoupledSystem(SimulationConfig(plant=plant), fmi3_root, fmi=3) as system:
+        system.run(500)
+        state = system.get_state()
+        first = system.run(500)
+        system.set_state(state)
+        again = system.run(500)
+        system.free_state(state)
+    np.testing.assert_array_equal(first, again)
+    assert np.ptp(first[:, 1]) > 0
+
+
+def test_fmi3_serialized_state_restores_a_fresh_instance(fmi3_root):
+    path = _fmu3(fmi3_root, "PneumaticPlant")
+    names = ["y", "p_P", "y_meas", "p_N_meas"]
+    with FmuInstance(path, "a", fmi=3) as a, FmuInstance(path, "b", fmi=3) as b:
+        a.initialize({}, 0.0, 1.0)
+        b.initialize({"seed": 9, "M": 30.0}, 0.0, 1.0)
+        vr_u = [a.vr("u_P"), a.vr("u_N")]
+        u = [(3.0 * math.sin(0.01 * k), -2.0) for k in range(300)]
+        for k in range(150):
+            a.call_raw("setFloat64", vr_u, list(u[k]))
+            a.call_raw("doStep", k * 1e-3, 1e-3)
+        blob = a.call_raw("serializeFMUState", a.call_raw("getFMUState"))
+        assert json.loads(blob)["fmu"] == "PneumaticPlant"  # pythonfmu3's JSON bytes
+        b.call_raw("setFMUState", b.call_raw("deserializeFMUState", blob))
+        outs = {}
+        for inst in (a, b):
+            rows = []
+            for k in range(150, 300):
+                inst.call_raw("setFloat64", vr_u, list(u[k]))
+                inst.call_raw("doStep", k * 1e-3, 1e-3)
+                rows.append(inst.get(names))
+            outs[inst.name] = rows
+    assert outs["a"] == outs["b"]
+    assert outs["a"][0] != outs["a"][-1]
+
+
+def test_fmi3_non_finite_input_is_discarded_with_the_state_kept(fmi3_root):
+    with FmuInstance(_fmu3(fmi3_root, "PneumaticPlant"), "PneumaticPlant", fmi=3) as inst:
+        inst.initialize({}, 0.0, 1.0)
+        for k in range(10):
+            inst.call_raw("doStep", k * 1e-3, 1e-3)
+        before = inst.get(["y", "p_P"])
+        inst.set({"u_P": math.nan})
+        with pytest.raises(CoSimulationError, match=re.escape(
+                "PneumaticPlant: fmi3DoStep returned discard: PneumaticPlant: input u_P = nan "
+                "at t = 0.01 s is not finite; step refused, state kept")):
+            inst.call_raw("doStep", 0.01, 1e-3)
+        assert inst.get(["y", "p_P"]) == before
+        inst.set({"u_P": 1.0})  # the cause fixed, the run goes on
+        inst.call_raw("doStep", 0.01, 1e-3)
+        assert inst.get(["y", "p_P"]) != before
+
+
+@pytest.mark.parametrize(("name", "params", "call", "match"), [
+    ("PneumaticPlant", {}, ("setFloat64", "y", 1.0),
+     r"fmi3SetFloat64 returned fatal: .*fmi3SetFloat64 in state stepMode refused: value "
+     r"reference \d+ is output y \(Float64\): an output cannot be set"),
+    ("SlidingModeController", {"law": 9}, None,
+     r"fmi3ExitInitializationMode returned fatal: .*parameter law = 9 is not one of 1 "
+     r"\(twisting\)"),
+    ("ReferenceTrajectory", {}, ("doStep", 0.5),
+     r"fmi3DoStep returned discard: .*communication point t = 0.5 s is not the previous one "
+     r"plus its step, 0.0 s"),
+])
+def test_fmi3_bad_calls_get_the_fmi3_status_and_a_message(fmi3_root, name, params, call,
+                                                          match):
+    with FmuInstance(_fmu3(fmi3_root, name), name, fmi=3) as inst:
+        with pytest.raises(CoSimulationError, match=match):
+            inst.initialize(params, 0.0, 1.0)
+            if call[0] == "doStep":
+                inst.call_raw("doStep", call[1], 1e-3)
+            else:
+                inst.call_raw(call[0], [inst.vr(call[1])], [call[2]])
+
+
+def test_messages_name_the_fmi3_calls():
+    assert fmi3_message("fmi2SetReal in state stepComplete refused: value reference 3 is "
+                        "input u_P (Real), not a Integer; fmi2SetFMUstate, fmi2DoStep") == (
+        "fmi3SetFloat64 in state stepMode refused: value reference 3 is input u_P (Float64), "
+        "not an Int64; fmi3SetFMUState, fmi3DoStep")
+
+
+def test_ecos_runs_the_fmi3_fmus_as_the_jacobi_master(fmu_dir, fmi3_root):
+    config = SimulationConfig(stop_time=1.0)
+    in_ecos = simulate_ecos(config, fmi3_root, fmi=3).data
+    jacobi = co_simulate(config, fmi3_root, "jacobi", fmi=3).data
+    assert in_ecos.dtype == jacobi.dtype
+    # over 1 s ecos's accumulated clock (t += Ts) still gives the FMUs the same doubles
+    assert in_ecos.tobytes() == jacobi.tobytes()
+    assert np.ptp(in_ecos["u_P"]) > 0.1
+    # beyond, its clock drifts by ulps (tests/test_ecos.py): the same drift as with FMI 2.0,
+    # so ecos runs the two versions bit for bit alike, and the figures stay the master's
+    longer = SimulationConfig(stop_time=2.7)
+    three = simulate_ecos(longer, fmi3_root, fmi=3)
+    assert three.data.tobytes() == simulate_ecos(longer, fmu_dir).data.tobytes()
+    master = co_simulate(longer, fmi3_root, "jacobi", fmi=3)
+    assert np.max(np.abs(three.data["y"] - master.data["y"])) < 1e-9  # [m]
+    for key, value in master.metrics.items():
+        assert three.metrics[key] == pytest.approx(value, rel=1e-6, nan_ok=True), key
+
+
+def test_ecos_refuses_an_fmi3_enumeration_it_cannot_set(fmi3_root):
+    with pytest.raises(CoSimulationError, match=re.escape(
+            "SlidingModeController::law = 2 (prescribed): ecos 0.7.2 cannot set the FMI 3.0 "
+            "Enumeration variables")):
+        simulate_ecos(SimulationConfig(law="prescribed", stop_time=0.01), fmi3_root, fmi=3)
+
+
+def test_simulate_cli_runs_fmi3_with_the_fmi2_metrics(fmu_dir, fmi3_root, capsys):
+    args = ["simulate", "--stop-time", "0.5", "--json"]
+    assert main([*args, "--fmu-dir", str(fmu_dir)]) == 0
+    two = json.loads(capsys.readouterr().out)
+    assert main([*args, "--fmu-dir", str(fmi3_root), "--fmi", "3"]) == 0
+    assert json.loads(capsys.readouterr().out) == two
+    assert main(["simulate", "--engine", "libcosim", "--fmi", "3"]) == 2
+    assert "libcosim imports FMI 1.0 and 2.0 only" in capsys.readouterr().err
+
+
+def test_validate_fmi3_compares_with_the_same_reference_results(fmi3_root):
+    cases = []
+    assert validate_in_child(fmi3_root, cases=cases, fmi=3) == []
+    checked = [c.name for c in cases if c.classname == "fmu.validate_fmu"]
+    assert checked == list(FMU_NAMES)
+    assert len([c for c in cases if c.classname == "reference" and not c.skipped]) == 8
+
+
+def _digests(folder):
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.iterdir())}
+
+
+def test_build_cli_fmi3_gives_the_same_bytes(fmi3_root, tmp_path, capsys):
+    assert main(["build", "--out", str(tmp_path), "--fmi", "3"]) == 0
+    assert capsys.readouterr().out.count("built ") == 3
+    assert sorted(p.name for p in tmp_path.iterdir()) == [FMI3_DIR]  # no FMI 2.0 build
+    again = _digests(tmp_path / FMI3_DIR)
+    assert sorted(again) == sorted(f"{n}.fmu" for n in FMU_NAMES)
+    assert again == _digests(fmi3_root / FMI3_DIR)
+    assert build_all(tmp_path, only_if_needed=True, fmi="3") and _digests(
+        tmp_path / FMI3_DIR) == again
