@@ -112,45 +112,6 @@ def test_an_fmi2_file_is_refused_where_fmi3_is_asked(fmu_dir):
         CoupledSystem(SimulationConfig(), fmu_dir, native=True, fmi=3)
 
 
-@pytest.mark.parametrize("plant", ["realistic", "bench"])
-def test_fmi3_state_save_restore_repeats_the_run_exactly(fmi3_root, plant):
-    with CoupledSystem(SimulationConfig(plant=plant), fmi3_root, fmi=3) as system:
-        system.run(500)
-        state = system.get_state()
-        first = system.run(500)
-        system.set_state(state)
-        again = system.run(500)
-        system.free_state(state)
-    np.testing.assert_array_equal(first, again)
-    assert np.ptp(first[:, 1]) > 0
-
-
-def test_fmi3_serialized_state_restores_a_fresh_instance(fmi3_root):
-    path = _fmu3(fmi3_root, "PneumaticPlant")
-    names = ["y", "p_P", "y_meas", "p_N_meas"]
-    with FmuInstance(path, "a", fmi=3) as a, FmuInstance(path, "b", fmi=3) as b:
-        a.initialize({}, 0.0, 1.0)
-        b.initialize({"seed": 9, "M": 30.0}, 0.0, 1.0)
-        vr_u = [a.vr("u_P"), a.vr("u_N")]
-        u = [(3.0 * math.sin(0.01 * k), -2.0) for k in range(300)]
-        for k in range(150):
-            a.call_raw("setFloat64", vr_u, list(u[k]))
-            a.call_raw("doStep", k * 1e-3, 1e-3)
-        blob = a.call_raw("serializeFMUState", a.call_raw("getFMUState"))
-        assert json.loads(blob)["fmu"] == "PneumaticPlant"  # pythonfmu3's JSON bytes
-        b.call_raw("setFMUState", b.call_raw("deserializeFMUState", blob))
-        outs = {}
-        for inst in (a, b):
-            rows = []
-            for k in range(150, 300):
-                inst.call_raw("setFloat64", vr_u, list(u[k]))
-                inst.call_raw("doStep", k * 1e-3, 1e-3)
-                rows.append(inst.get(names))
-            outs[inst.name] = rows
-    assert outs["a"] == outs["b"]
-    assert outs["a"][0] != outs["a"][-1]
-
-
 def test_fmi3_non_finite_input_is_discarded_with_the_state_kept(fmi3_root):
     with FmuInstance(_fmu3(fmi3_root, "PneumaticPlant"), "PneumaticPlant", fmi=3) as inst:
         inst.initialize({}, 0.0, 1.0)

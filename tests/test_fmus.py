@@ -1,5 +1,6 @@
 """The built FMUs: modelDescription, each FMU alone, bundling, state, errors."""
 
+import json
 import subprocess
 import sys
 import zipfile
@@ -10,7 +11,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from pneumo_fmu.engines.master import CoSimulationError, CoupledSystem, FmuInstance, co_simulate
-from pneumo_fmu.fmi.interface import ALL_FMU_NAMES, FMU_NAMES, TABLES
+from pneumo_fmu.fmi.interface import ALL_FMU_NAMES, FMI3_DIR, FMU_NAMES, TABLES
 from pneumo_fmu.model.config import SimulationConfig
 from pneumo_fmu.model.reference import TrajectoryParameters, reference
 
@@ -84,10 +85,25 @@ def test_bundled_library_has_names_unique_to_each_fmu(fmu_dir):
     assert len({b for b, _ in tops.values()}) == 3
 
 
+def _folder(request, fmi):
+    """The FMU folder of FMI version ``fmi`` (the FMI 3.0 variants: tests/test_fmi3.py)."""
+    return request.getfixturevalue("fmu_dir" if fmi == 2 else "fmi3_root")
+
+
+#: fmpy's names of the calls the state tests make, by FMI version (their case differs)
+_CALLS = {
+    2: {"set": "setReal", "get_state": "getFMUstate", "set_state": "setFMUstate",
+        "serialize": "serializeFMUstate", "deserialize": "deSerializeFMUstate"},
+    3: {"set": "setFloat64", "get_state": "getFMUState", "set_state": "setFMUState",
+        "serialize": "serializeFMUState", "deserialize": "deserializeFMUState"},
+}
+
+
 # the bench plant's state holds temperatures, bristles, spool speeds, supply and delay line
+@pytest.mark.parametrize("fmi", [2, 3])
 @pytest.mark.parametrize("plant", ["realistic", "bench"])
-def test_fmu_state_save_and_restore_repeats_the_run_exactly(fmu_dir, plant):
-    with CoupledSystem(SimulationConfig(plant=plant), fmu_dir) as system:
+def test_fmu_state_save_and_restore_repeats_the_run_exactly(request, plant, fmi):
+    with CoupledSystem(SimulationConfig(plant=plant), _folder(request, fmi), fmi=fmi) as system:
         system.run(1000)  # 1 s
         state = system.get_state()
         first = system.run(1000)
@@ -98,32 +114,37 @@ def test_fmu_state_save_and_restore_repeats_the_run_exactly(fmu_dir, plant):
     assert np.ptp(first[:, 1]) > 0  # the piston moved: a real comparison
 
 
+@pytest.mark.parametrize("fmi", [2, 3])
 @pytest.mark.parametrize(("params_a", "params_b", "names"), [
     ({}, {"seed": 9, "M": 30.0}, ["y", "p_P", "y_meas", "p_N_meas"]),
     ({"bench_effects": 1}, {"bench_effects": 1, "bench.F_s": 100.0},
      ["y", "v", "p_P", "p_N", "a", "y_meas"]),
 ], ids=["realistic", "bench"])
-def test_serialized_fmu_state_restores_a_fresh_instance(fmu_dir, params_a, params_b, names):
-    path = fmu_dir / "PneumaticPlant.fmu"
-    with FmuInstance(path, "a") as a, FmuInstance(path, "b") as b:
+def test_serialized_fmu_state_restores_a_fresh_instance(request, params_a, params_b, names,
+                                                         fmi):
+    call = _CALLS[fmi]
+    path = _folder(request, fmi) / (FMI3_DIR if fmi == 3 else "") / "PneumaticPlant.fmu"
+    with FmuInstance(path, "a", fmi=fmi) as a, FmuInstance(path, "b", fmi=fmi) as b:
         a.initialize(params_a, 0.0, 2.0)
         b.initialize(params_b, 0.0, 2.0)
         u = [(3.0 * np.sin(0.01 * k), -2.0) for k in range(400)]
         vr_u = [a.vr("u_P"), a.vr("u_N")]
         for k in range(200):
-            a.call_raw("setReal", vr_u, list(u[k]))
+            a.call_raw(call["set"], vr_u, list(u[k]))
             a.call_raw("doStep", k * 1e-3, 1e-3)
-        blob = a.call_raw("serializeFMUstate", a.call_raw("getFMUstate"))
-        b.call_raw("setFMUstate", b.call_raw("deSerializeFMUstate", blob))
+        blob = a.call_raw(call["serialize"], a.call_raw(call["get_state"]))
+        assert json.loads(blob)["fmu"] == "PneumaticPlant"  # the JSON of pythonfmu(3)
+        b.call_raw(call["set_state"], b.call_raw(call["deserialize"], blob))
         outs = {}
         for inst in (a, b):
             rows = []
             for k in range(200, 400):
-                inst.call_raw("setReal", vr_u, list(u[k]))
+                inst.call_raw(call["set"], vr_u, list(u[k]))
                 inst.call_raw("doStep", k * 1e-3, 1e-3)
                 rows.append(inst.get(names))
             outs[inst.name] = rows
     assert outs["a"] == outs["b"]
+    assert outs["a"][0] != outs["a"][-1]
 
 
 def test_reset_restores_the_initial_run(fmu_dir):

@@ -472,20 +472,9 @@ def patch_model_description3(xml_bytes, table, experiment=None, flags=None, guid
     EnumerationTypes pythonfmu3 declared kept, a ModelStructure of ``Output`` and
     ``InitialUnknown`` by value reference, and ``instantiationToken`` for the GUID.
 
-    Parameters
-    ----------
-    xml_bytes : bytes
-        The modelDescription written by pythonfmu3.
-    table : sequence of interface.Var
-    experiment : dict, optional
-    flags : dict, optional
-        CoSimulation capability flags (default :data:`COSIM_FLAGS_FMI3`).
-    guid : str, optional
-        instantiationToken to write (default: keep pythonfmu3's).
-
-    Returns
-    -------
-    bytes
+    The parameters and the result are those of :func:`patch_model_description`, for the
+    modelDescription pythonfmu3 wrote; ``flags`` defaults to :data:`COSIM_FLAGS_FMI3` and
+    ``guid`` is written as the instantiationToken.
     """
     from lxml import etree
 
