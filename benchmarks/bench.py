@@ -6,18 +6,19 @@ alike): the reference engine; the FMU engine in Gauss-Seidel and in Jacobi coupl
 through the compiled loop (``pneumo_fmu.engines._cosim``) and through the ctypes fallback;
 the same reference and Gauss-Seidel runs with the controller's compiled twin switched off in
 both engines (the same library code in both, the Python controller); libcosim on the same
-FMUs (where libcosimpy is installed). Each variant's figure is the median wall time of the
-whole call as a user makes it (``co_simulate``: load, initialise, step, record), printed
-with the real-time factor, the ratio to the reference engine of the same library code, the
-cost per step and the peak memory of one run (tracemalloc). Then the ratios the speed work
-is judged by, the controller FMU's doStep latency (median and p99), a sweep of short 1 s
-cases in one process against the reference engine, the memory and mappings per case over a
-few thousand short runs in a fresh process, and the scale test: a 600 s run streamed to CSV
-with every variable recorded at Ts, its per-step cost against the 8 s run streamed the same
-way, and the peak RSS of the process that ran them. After the interleaved rounds, on the
-same FMUs: the closed-loop PneumaticServo.fmu run by fmpy's simulate_fmu, libcosim, and ecos
-in process and with each FMU in its own proxyfmu process (where libcosimpy and ecospy are
-installed). The figures are printed and written as JSON.
+FMUs (where libcosimpy is installed); the FMI 3.0 variants of the three FMUs (``fmi3/``,
+fmpy's FMU3Slave, the ctypes loop) in both couplings. Each variant's figure is the median
+wall time of the whole call as a user makes it (``co_simulate``: load, initialise, step,
+record), printed with the real-time factor, the ratio to the reference engine of the same
+library code, the cost per step and the peak memory of one run (tracemalloc). Then the
+ratios the speed work is judged by, the controller FMU's doStep latency (median and p99), a
+sweep of short 1 s cases in one process against the reference engine, the memory and
+mappings per case over a few thousand short runs in a fresh process, and the scale test: a
+600 s run streamed to CSV with every variable recorded at Ts, its per-step cost against the
+8 s run streamed the same way, and the peak RSS of the process that ran them. After the
+interleaved rounds, on the same FMUs: the closed-loop PneumaticServo.fmu run by fmpy's
+simulate_fmu, libcosim, and ecos in process and with each FMU in its own proxyfmu process
+(where libcosimpy and ecospy are installed). The figures are printed and written as JSON.
 
 ``--plant-only`` measures only the cost of the bench plant (docs/bench.md) against the
 realistic one: a plant step alone (``Plant.step`` against ``BenchPlant.step`` on the same
@@ -297,7 +298,7 @@ def main(argv=None):
 
     with tempfile.TemporaryDirectory() as tmp:
         fmu_dir = Path(args.fmu_dir) if args.fmu_dir else Path(tmp) / "fmus"
-        build_all(fmu_dir, only_if_needed=True)
+        build_all(fmu_dir, only_if_needed=True, fmi="both")
         sim_time = SCENARIO.duration
         n_steps = SCENARIO.n_steps
         co_simulate(SCENARIO, fmu_dir)  # loads the FMUs, hence the bundled controller copy
@@ -312,6 +313,8 @@ def main(argv=None):
                     lambda c=coupling: co_simulate(SCENARIO, fmu_dir, c, native=True), on)
             variants[f"fmu {short} ctypes"] = (
                 lambda c=coupling: co_simulate(SCENARIO, fmu_dir, c, native=False), on)
+            variants[f"fmu {short} FMI 3.0 ctypes"] = (
+                lambda c=coupling: co_simulate(SCENARIO, fmu_dir, c, fmi=3), on)
         variants["reference, Python controller"] = (lambda: simulate_reference(SCENARIO), off)
         variants["fmu gauss fast, Python controller"] = (
             lambda: co_simulate(SCENARIO, fmu_dir, native=fast or None), off)
@@ -417,6 +420,17 @@ def main(argv=None):
             speed = rows[name]["median_wall_s"] / rows[gs_name]["median_wall_s"]
             ratios[f"fmu_gauss_vs_{name.replace(' ', '_')}"] = speed
             print(f"{gs_name} vs {name} on the same FMUs: {speed:.1f} x faster")
+    fmi3 = {}
+    for short in ("gauss", "jacobi"):
+        name = f"fmu {short} fast" if fast else f"fmu {short} ctypes"
+        fmi3[short] = (rows[f"fmu {short} FMI 3.0 ctypes"]["median_wall_s"]
+                       / rows[name]["median_wall_s"])
+        fmi3[f"{short}_vs_fmi2_ctypes"] = (rows[f"fmu {short} FMI 3.0 ctypes"]["median_wall_s"]
+                                           / rows[f"fmu {short} ctypes"]["median_wall_s"])
+    ratios["fmi3_over_fmi2"] = fmi3
+    print(f"FMI 3.0 (ctypes loop) / FMI 2.0 ({'fast' if fast else 'ctypes'}): gauss "
+          f"{fmi3['gauss']:.2f}, jacobi {fmi3['jacobi']:.2f}; / FMI 2.0 ctypes: gauss "
+          f"{fmi3['gauss_vs_fmi2_ctypes']:.2f}, jacobi {fmi3['jacobi_vs_fmi2_ctypes']:.2f}")
     print(f"controller doStep latency: median {median_us:.1f} us, p99 {p99_us:.1f} us")
     print(f"{args.cases} short cases of 1 s in one process: fmu {cases['fmu'] * 1e3:.1f} ms "
           f"per case, reference {cases['reference'] * 1e3:.1f} ms per case "

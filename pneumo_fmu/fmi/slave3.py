@@ -34,7 +34,7 @@ from pythonfmu3.fmi3slave import Fmi3SlaveBase
 from pythonfmu3.variable_types import EnumerationType
 
 from .interface import ENUMERATIONS
-from .slave import attribute_name
+from .slave import TableSlave, attribute_name
 
 __all__ = ["Fmi3Slave", "Fmi3Table", "fmi3_message", "enumeration_type_name"]
 
@@ -123,18 +123,11 @@ class Fmi3Table:
             fmi_var = Int64(var.name, **common)
         self.register_variable(fmi_var, nested=False, var_type=kind)
 
-    # -- the FMI 3.0 calls onto the runtime's ------------------------------------------------
-    def get_float64(self, vrs):
-        return self.get_real(vrs)
-
-    def set_float64(self, vrs, values):
-        self.set_real(vrs, values)
-
-    def get_int64(self, vrs):
-        return self.get_integer(vrs)
-
-    def set_int64(self, vrs, values):
-        self.set_integer(vrs, values)
+    # -- the FMI 3.0 calls onto the runtime's (the same functions: no extra call a step) -----
+    get_float64 = TableSlave.get_real
+    set_float64 = TableSlave.set_real
+    get_int64 = TableSlave.get_integer
+    set_int64 = TableSlave.set_integer
 
     def _refuse(self, function, allowed):
         exc = super()._refuse(function, allowed)
