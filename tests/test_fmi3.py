@@ -5,6 +5,7 @@ import hashlib
 import json
 import math
 import re
+import zipfile
 
 import numpy as np
 import pytest
@@ -12,7 +13,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from pneumo_fmu.cli import main
-from pneumo_fmu.engines.ecos import simulate_ecos
+from pneumo_fmu.engines.ecos import run_ssp_in_ecos, simulate_ecos
 from pneumo_fmu.engines.master import (
     COUPLINGS,
     CoSimulationError,
@@ -20,7 +21,7 @@ from pneumo_fmu.engines.master import (
     FmuInstance,
     co_simulate,
 )
-from pneumo_fmu.fmi.build import build_all, fmi3_source
+from pneumo_fmu.fmi.build import SSP_NAME, build_all, fmi3_source
 from pneumo_fmu.fmi.interface import (
     DEFAULT_EXPERIMENTS,
     ENUMERATIONS,
@@ -29,6 +30,7 @@ from pneumo_fmu.fmi.interface import (
     TABLES,
 )
 from pneumo_fmu.fmi.slave3 import fmi3_message
+from pneumo_fmu.fmi.ssp import check_ssp, read_parameter_sets
 from pneumo_fmu.fmi.validation import validate_in_child
 from pneumo_fmu.model.config import SimulationConfig
 from pneumo_fmu.model.params import PLANT_FIDELITIES
@@ -177,6 +179,23 @@ def test_ecos_runs_the_fmi3_fmus_as_the_jacobi_master(fmu_dir, fmi3_root):
         assert three.metrics[key] == pytest.approx(value, rel=1e-6, nan_ok=True), key
 
 
+def test_ecos_reads_the_fmi3_ssp_package(fmu_dir, fmi3_root):
+    three = fmi3_root / FMI3_DIR / SSP_NAME
+    assert check_ssp(three) == []
+    with zipfile.ZipFile(three) as z:  # the package embeds the FMI 3.0 FMUs, unchanged
+        assert z.read("resources/PneumaticPlant.fmu") == (
+            fmi3_root / FMI3_DIR / "PneumaticPlant.fmu").read_bytes()
+    assert read_parameter_sets(three) == read_parameter_sets(fmu_dir / SSP_NAME)
+    ids = ["PneumaticPlant::y", "PneumaticPlant::p_P", "SlidingModeController::u_P"]
+    rows = run_ssp_in_ecos(three, ids, 1e-3, 1000)
+    assert rows.tobytes() == run_ssp_in_ecos(fmu_dir / SSP_NAME, ids, 1e-3, 1000).tobytes()
+    # the FMUs' start values are the default run's: the master's Jacobi coupling, whose
+    # controller sample k ecos shows after step k + 1 (pneumo_fmu.engines.ecos)
+    master = co_simulate(SimulationConfig(stop_time=1.0), fmi3_root, "jacobi", fmi=3).data
+    assert np.array_equal(rows[:, 1], master["y"]) and np.array_equal(rows[:, 2], master["p_P"])
+    assert np.array_equal(rows[1:, 3], master["u_P"][:-1]) and np.ptp(rows[:, 3]) > 0.1
+
+
 def test_ecos_refuses_an_fmi3_enumeration_it_cannot_set(fmi3_root):
     with pytest.raises(CoSimulationError, match=re.escape(
             "SlidingModeController::law = 2 (prescribed): ecos 0.7.2 cannot set the FMI 3.0 "
@@ -208,10 +227,10 @@ def _digests(folder):
 
 def test_build_cli_fmi3_gives_the_same_bytes(fmi3_root, tmp_path, capsys):
     assert main(["build", "--out", str(tmp_path), "--fmi", "3"]) == 0
-    assert capsys.readouterr().out.count("built ") == 3
+    assert capsys.readouterr().out.count("built ") == 3  # the three FMUs (and their SSP)
     assert sorted(p.name for p in tmp_path.iterdir()) == [FMI3_DIR]  # no FMI 2.0 build
     again = _digests(tmp_path / FMI3_DIR)
-    assert sorted(again) == sorted(f"{n}.fmu" for n in FMU_NAMES)
+    assert sorted(again) == sorted([f"{n}.fmu" for n in FMU_NAMES] + [SSP_NAME])
     assert again == _digests(fmi3_root / FMI3_DIR)
     assert build_all(tmp_path, only_if_needed=True, fmi="3") and _digests(
         tmp_path / FMI3_DIR) == again

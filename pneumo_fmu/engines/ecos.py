@@ -48,7 +48,8 @@ from ..fmi.interface import (
 from ..model.config import RESULT_FIELDS, RunResult, SimulationConfig, result_dtype
 from .master import CoSimulationError
 
-__all__ = ["EcosUnavailable", "ecos_environment", "simulate_ecos", "run_fmu_in_ecos"]
+__all__ = ["EcosUnavailable", "ecos_environment", "simulate_ecos", "run_fmu_in_ecos",
+           "run_ssp_in_ecos"]
 
 _CONTROLLER = "SlidingModeController"
 
@@ -192,8 +193,11 @@ def _parameter_set(params, fmi=2):
     return out
 
 
-def _run(models, connections, parameters, identifiers, Ts, n_steps, isolated):
-    """Rows ``(time, identifiers...)`` after init and after each of ``n_steps`` steps."""
+def _run(models, connections, parameters, identifiers, Ts, n_steps, isolated, ssp=None,
+         parameter_set=None):
+    """Rows ``(time, identifiers...)`` after init and after each of ``n_steps`` steps: of the
+    system wired by the API from ``models``, ``connections`` and ``parameters``, or of the
+    unpacked SSP package ``ssp`` with its parameter set ``parameter_set`` (or none)."""
     EcosSimulation, EcosSimulationStructure = _import_ecospy()
     from ecospy import EcosLib
 
@@ -202,20 +206,23 @@ def _run(models, connections, parameters, identifiers, Ts, n_steps, isolated):
         env = ecos_environment(_proxy_bin(workdir)) if isolated else dict(os.environ)
         models = {name: Path(path).resolve() for name, path in models.items()}
         with _environment(env, workdir if isolated else None), _stdout_to_stderr():
-            structure = EcosSimulationStructure()
+            source = {"ssp_path": str(ssp)} if ssp is not None else {}
             try:
-                for name, path in models.items():
-                    uri = f"proxyfmu://localhost?file={path}" if isolated else str(path)
-                    structure.add_model(name, uri)
-                for src, dst in connections:
-                    structure.make_real_connection(src, dst)
-                structure.add_parameter_set("run", parameters)
+                if ssp is None:
+                    structure = EcosSimulationStructure()
+                    for name, path in models.items():
+                        uri = f"proxyfmu://localhost?file={path}" if isolated else str(path)
+                        structure.add_model(name, uri)
+                    for src, dst in connections:
+                        structure.make_real_connection(src, dst)
+                    structure.add_parameter_set("run", parameters)
+                    source, parameter_set = {"structure": structure}, "run"
             except Exception as exc:  # ecospy raises bare Exception with ecos's message
                 raise CoSimulationError(f"ecos cannot set up the system: {exc}") from None
             rows = np.empty((n_steps + 1, 1 + len(identifiers)))
             try:
-                with EcosSimulation(structure=structure, step_size=Ts) as sim:
-                    sim.init(parameter_set="run")
+                with EcosSimulation(step_size=Ts, **source) as sim:
+                    sim.init(parameter_set=parameter_set)
                     get = sim.get_real
                     rows[0] = [sim.get_time(), *(get(i) for i in identifiers)]
                     for k in range(1, n_steps + 1):
@@ -315,3 +322,36 @@ def run_fmu_in_ecos(fmu, outputs, step_size, n_steps, parameters=None, isolated=
     params = {f"{name}::{k}": v for k, v in (parameters or {}).items()}
     return _run({name: fmu}, [], params, [f"{name}::{n}" for n in outputs], step_size,
                 n_steps, isolated)
+
+
+def run_ssp_in_ecos(ssp, outputs, step_size, n_steps, parameter_set=None):
+    """Run an SSP package of this project (``PneumaticServo.ssp``, FMI 2.0 or the FMI 3.0 one
+    of ``fmi3/``) in ecos, read by ecos's own SSP loader.
+
+    ecos 0.7.2 refuses the package's connections to system-level connectors, so it is given
+    :func:`pneumo_fmu.fmi.ssp.element_only_copy`; it applies at most one parameter set at
+    initialisation (``parameter_set``, e.g. ``"SlidingModeController_parameters"``; None: the
+    FMUs' start values), and it skips FMI 3.0 Enumeration variables.
+
+    Parameters
+    ----------
+    ssp : str or Path
+    outputs : sequence of str
+        ``"Component::variable"`` Reals to record.
+    step_size : float
+        [s]
+    n_steps : int
+    parameter_set : str, optional
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_steps + 1, 1 + len(outputs))``: ecos's time, then the outputs, after
+        initialisation and after each step.
+    """
+    from ..fmi.ssp import element_only_copy
+
+    with tempfile.TemporaryDirectory(prefix="pneumo-ecos-ssp-") as tmp:
+        folder = element_only_copy(ssp, Path(tmp) / "ssp")
+        return _run({}, [], {}, list(outputs), step_size, n_steps, False, ssp=folder,
+                    parameter_set=parameter_set)

@@ -758,7 +758,8 @@ def build_all(out_dir="dist", only_if_needed=False, fmi="2"):
     dict
         ``{name: Path}`` of the FMUs: FMI 2.0 (:data:`~.interface.ALL_FMU_NAMES`) unless
         ``fmi`` is "3" (FMI 3.0, :data:`~.interface.FMU_NAMES`).
-        ``PneumaticServo.ssp``, the SSP package wiring the three, is written beside them;
+        ``PneumaticServo.ssp``, the SSP package wiring the three, is written beside them
+        (in ``fmi3/`` too, with the FMI 3.0 FMUs);
         every archive is reproducible (:mod:`.reproducible`).
     """
     fmi = str(fmi)
@@ -771,6 +772,10 @@ def build_all(out_dir="dist", only_if_needed=False, fmi="2"):
         todo = needs_build(d3, fmi=3) if only_if_needed else list(FMU_NAMES)
         for name in todo:
             build_fmu(name, d3, fmi=3)
+        if todo or not (d3 / SSP_NAME).is_file():
+            from .ssp import write_ssp
+
+            write_ssp(d3)  # the same package with the FMI 3.0 FMUs (ecos reads it)
         built = {name: d3 / f"{name}.fmu" for name in FMU_NAMES}
     if fmi == "3":
         return built

@@ -101,12 +101,48 @@ def _ssd_class():
     return OrderedSSD
 
 
+def _fmi_version(path):
+    """The ``fmiVersion`` of an FMU's modelDescription ("" if unreadable)."""
+    from lxml import etree
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            return etree.fromstring(z.read("modelDescription.xml")).get("fmiVersion", "")
+    except (OSError, KeyError, zipfile.BadZipFile, etree.XMLSyntaxError):
+        return ""
+
+
+def _fmu3_description(path):
+    """:func:`_fmu_description` of an FMI 3.0 FMU, read with fmpy (pyssp-standard 0.9.1 reads
+    no FMI 3.0 variable): Float64 as Real connectors, Int64 and Enumeration as Integer."""
+    from types import SimpleNamespace
+
+    from fmpy import read_model_description
+    from pyssp_standard.common_content_ssc import TypeInteger, TypeReal
+    from pyssp_standard.unit import BaseUnit
+
+    md = read_model_description(str(path))
+    variables = {
+        v.name: SimpleNamespace(name=v.name, causality=v.causality,
+                                type_=TypeReal(v.unit) if v.type == "Float64" else TypeInteger())
+        for v in md.modelVariables if v.causality != "independent"
+    }
+    exponents = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+    units = {u.name: SimpleNamespace(base_unit=None if u.baseUnit is None else BaseUnit(
+        {k: getattr(u.baseUnit, k) for k in exponents if getattr(u.baseUnit, k)}))
+        for u in md.unitDefinitions}
+    return variables, units
+
+
 def _fmu_description(path):
-    """``(variables by name, units by name)`` of an FMU, read with pyssp-standard."""
+    """``(variables by name, units by name)`` of an FMU, read with pyssp-standard (FMI 3.0:
+    :func:`_fmu3_description`)."""
     from pyssp_standard import FMU
 
     if not Path(path).is_file():
         raise SspError(f"FMU {path} does not exist (build the FMUs first: pneumo-fmu build)")
+    if _fmi_version(path).startswith("3"):
+        return _fmu3_description(path)
     try:
         with FMU(path, mode="r") as fmu:
             md = fmu.model_description
@@ -203,7 +239,8 @@ def write_ssp(fmu_dir, out_path=None, config=None):
     ----------
     fmu_dir : str or Path
         Folder holding ``PneumaticPlant.fmu``, ``SlidingModeController.fmu`` and
-        ``ReferenceTrajectory.fmu``.
+        ``ReferenceTrajectory.fmu`` (FMI 2.0, or the FMI 3.0 variants of ``fmi3/``: their
+        Int64 and Enumeration parameters are written as SSP Integers).
     out_path : str or Path, optional
         The ``.ssp`` to write (default: ``fmu_dir / "PneumaticServo.ssp"``). It is written
         atomically: a failure leaves no partial file.
