@@ -6,6 +6,7 @@ import json
 import math
 import re
 import zipfile
+from xml.etree import ElementTree
 
 import numpy as np
 import pytest
@@ -31,7 +32,6 @@ from pneumo_fmu.fmi.interface import (
 )
 from pneumo_fmu.fmi.slave3 import fmi3_message
 from pneumo_fmu.fmi.ssp import check_ssp, read_parameter_sets
-from pneumo_fmu.fmi.validation import validate_in_child
 from pneumo_fmu.model.config import SimulationConfig
 from pneumo_fmu.model.params import PLANT_FIDELITIES
 
@@ -89,6 +89,47 @@ def test_the_fmi3_script_is_the_fmi2_one_plus_one_class():
         source = fmi3_source(name)
         assert source.count(f"\nclass {name}(") == 2
         assert source.rstrip().endswith(f"__doc__ = {name}.__doc__")
+
+
+def _bundled(fmu):
+    """The library files an FMU bundles, relative to its bundle folder."""
+    with zipfile.ZipFile(fmu) as z:
+        names = z.namelist()
+    bundle = next(n.split("/")[1] for n in names if n.startswith("resources/pneumo_fmu_"))
+    return {n.split("/", 2)[2] for n in names if n.startswith(f"resources/{bundle}/")}
+
+
+@pytest.mark.parametrize("name", FMU_NAMES)
+def test_fmi3_bundles_the_fmi2_library_and_its_compiled_cores(fmu_dir, fmi3_root, name):
+    three, two = _bundled(_fmu3(fmi3_root, name)), _bundled(fmu_dir / f"{name}.fmu")
+    assert three == two | {"fmi/slave3.py"}
+    if name == "PneumaticPlant":
+        assert {"model/_plantc.abi3.so", "model/_benchc.abi3.so"} <= three
+    with zipfile.ZipFile(_fmu3(fmi3_root, name)) as z:
+        listed = z.namelist()
+        manifest = json.loads(z.read("resources/bundle_manifest.json"))
+    assert manifest["fmiVersion"] == "3.0" and manifest["fmu"] == name
+    assert "resources/pythonfmu/fmi2slave.py" in listed  # the runtime's import, bundled
+    assert f"binaries/x86_64-linux/{name}.so" in listed
+
+
+def test_an_altered_fmi3_fmu_is_refused_before_it_loads(fmi3_root, tmp_path):
+    folder = tmp_path / FMI3_DIR
+    folder.mkdir()
+    for name in FMU_NAMES:
+        (folder / f"{name}.fmu").write_bytes(_fmu3(fmi3_root, name).read_bytes())
+    path = folder / "SlidingModeController.fmu"
+    with zipfile.ZipFile(path) as z:
+        items = {i.filename: z.read(i.filename) for i in z.infolist()}
+    member = next(n for n in items if n.endswith("/model/control.py"))
+    items[member] += b"\n# edited\n"
+    with zipfile.ZipFile(path, "w") as z:
+        for n, data in items.items():
+            z.writestr(n, data)
+    with pytest.raises(CoSimulationError, match=re.escape(
+            f"was altered since it was built, not loaded: {member} differs from the file "
+            "built into the FMU (edited since)")):
+        co_simulate(SimulationConfig(stop_time=0.01), tmp_path, fmi=3)
 
 
 @pytest.mark.parametrize("coupling", COUPLINGS)
@@ -213,12 +254,19 @@ def test_simulate_cli_runs_fmi3_with_the_fmi2_metrics(fmu_dir, fmi3_root, capsys
     assert "libcosim imports FMI 1.0 and 2.0 only" in capsys.readouterr().err
 
 
-def test_validate_fmi3_compares_with_the_same_reference_results(fmi3_root):
-    cases = []
-    assert validate_in_child(fmi3_root, cases=cases, fmi=3) == []
-    checked = [c.name for c in cases if c.classname == "fmu.validate_fmu"]
-    assert checked == list(FMU_NAMES)
-    assert len([c for c in cases if c.classname == "reference" and not c.skipped]) == 8
+def test_validate_fmi3_compares_with_the_same_reference_results(fmi3_root, tmp_path, capsys):
+    junit = tmp_path / "junit.xml"
+    assert main(["validate", "--fmi", "3", "--fmu-dir", str(fmi3_root), "--junit",
+                 str(junit)]) == 0
+    out = capsys.readouterr().out
+    assert out.rstrip().endswith("0 problem(s)")
+    for name in FMU_NAMES:
+        assert f"validate_fmu {_fmu3(fmi3_root, name)}: 0 problem(s)" in out
+    assert out.count("against ") == 8  # the committed reference CSVs, the FMI 2.0 ones
+    cases = [(c.get("classname"), c.get("name")) for c in
+             ElementTree.parse(junit).getroot().iter("testcase")]
+    assert [n for k, n in cases if k == "fmu.validate_fmu"] == list(FMU_NAMES)
+    assert len([n for k, n in cases if k == "reference"]) == 8
 
 
 def _digests(folder):

@@ -56,19 +56,39 @@ def test_each_fmu_simulates_alone_with_its_default_experiment(fmu_dir, name):
         assert np.all((result["p_P"] > 1e5) & (result["p_P"] < 7e5))
 
 
-def test_fmu_runs_where_the_project_is_not_importable(fmu_dir):
+def _folder(request, fmi):
+    """The FMU folder of FMI version ``fmi`` (the FMI 3.0 variants: tests/test_fmi3.py)."""
+    return request.getfixturevalue("fmu_dir" if fmi == 2 else "fmi3_root")
+
+
+#: fmpy's names of the calls the state tests make, by FMI version (their case differs)
+_CALLS = {
+    2: {"set": "setReal", "get_state": "getFMUstate", "set_state": "setFMUstate",
+        "serialize": "serializeFMUstate", "deserialize": "deSerializeFMUstate"},
+    3: {"set": "setFloat64", "get_state": "getFMUState", "set_state": "setFMUState",
+        "serialize": "serializeFMUState", "deserialize": "deserializeFMUState"},
+}
+
+
+@pytest.mark.parametrize(("fmi", "modules"), [(2, ["pythonfmu"]),
+                                             (3, ["pythonfmu", "pythonfmu3"])])
+def test_fmu_runs_where_the_project_is_not_importable(request, fmi, modules):
+    path = _folder(request, fmi) / (FMI3_DIR if fmi == 3 else "") / "PneumaticPlant.fmu"
     script = (
         "import sys\n"
         "sys.modules['pneumo_fmu'] = None\n"  # any 'import pneumo_fmu' now fails
         "sys.modules['fmu_src'] = None\n"
         "from fmpy import simulate_fmu\n"
-        f"r = simulate_fmu({str(fmu_dir / 'PneumaticPlant.fmu')!r}, stop_time=0.05)\n"
-        "print(len(r), r['y'][-1])\n"
+        f"r = simulate_fmu({str(path)!r}, stop_time=0.05)\n"
+        f"print(len(r), *(sys.modules[m].__file__ for m in {modules!r}))\n"
     )
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                          cwd="/", timeout=120)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.split()[0] == "51"
+    rows, *files = out.stdout.split()
+    assert rows == "51"
+    for file in files:  # the FMU's own copies (FMI 3.0: the runtime imports pythonfmu too)
+        assert "site-packages" not in file and "/resources/" in file, file
 
 
 def test_bundled_library_has_names_unique_to_each_fmu(fmu_dir):
@@ -83,20 +103,6 @@ def test_bundled_library_has_names_unique_to_each_fmu(fmu_dir):
         assert "pneumo_fmu" not in entries  # never the installed package's name
         tops[name] = (bundle[0], module)
     assert len({b for b, _ in tops.values()}) == 3
-
-
-def _folder(request, fmi):
-    """The FMU folder of FMI version ``fmi`` (the FMI 3.0 variants: tests/test_fmi3.py)."""
-    return request.getfixturevalue("fmu_dir" if fmi == 2 else "fmi3_root")
-
-
-#: fmpy's names of the calls the state tests make, by FMI version (their case differs)
-_CALLS = {
-    2: {"set": "setReal", "get_state": "getFMUstate", "set_state": "setFMUstate",
-        "serialize": "serializeFMUstate", "deserialize": "deSerializeFMUstate"},
-    3: {"set": "setFloat64", "get_state": "getFMUState", "set_state": "setFMUState",
-        "serialize": "serializeFMUState", "deserialize": "deserializeFMUState"},
-}
 
 
 # the bench plant's state holds temperatures, bristles, spool speeds, supply and delay line
