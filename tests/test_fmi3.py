@@ -158,8 +158,12 @@ def test_an_fmi2_file_is_refused_where_fmi3_is_asked(fmu_dir):
 def test_fmi3_non_finite_input_is_discarded_with_the_state_kept(fmi3_root):
     with FmuInstance(_fmu3(fmi3_root, "PneumaticPlant"), "PneumaticPlant", fmi=3) as inst:
         inst.initialize({}, 0.0, 1.0)
+        inst.set({"u_P": 20.0})  # beyond u_max: saturated, one fmi3Warning in the log
         for k in range(10):
             inst.call_raw("doStep", k * 1e-3, 1e-3)
+        warnings = [m for status, m in inst.log if status == 1]
+        assert warnings == ["PneumaticPlant: input u_P = 20.0 V at t = 0.0 s is outside "
+                            "+/- 10 V: saturated (reported once)"]
         before = inst.get(["y", "p_P"])
         inst.set({"u_P": math.nan})
         with pytest.raises(CoSimulationError, match=re.escape(
