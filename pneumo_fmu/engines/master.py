@@ -376,6 +376,10 @@ class FmuInstance:
                     self._fmu.instantiate(callbacks=_shared_callbacks(), loggingOn=True)
             except Exception as exc:
                 self.close()
+                if _SIGNALS_SEEN or "KeyboardInterrupt" in f"{exc}{self._last_log()}":
+                    # Ctrl-C landed in the slave's constructor (a slow start on a loaded
+                    # machine): an interrupt, not a broken FMU
+                    raise KeyboardInterrupt from None
                 raise CoSimulationError(
                     f"{instance_name}: cannot instantiate {self.path}: {exc}{self._last_log()}",
                     infrastructure=True) from None
