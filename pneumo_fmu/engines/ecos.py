@@ -184,8 +184,8 @@ def _parameter_set(params, fmi=2):
                     codes = {c: n for n, c in ENUMERATIONS[var].items()}
                     raise CoSimulationError(
                         f"{name}::{var} = {int(value)} ({codes.get(int(value), '?')}): ecos "
-                        "0.7.2 cannot set the FMI 3.0 Enumeration variables (it skips them "
-                        f"as of an unsupported type), so only their start value "
+                        "0.7.2 cannot set the FMI 3.0 Enumeration variables (it skips them: "
+                        "'unsupported type'), so only their start value "
                         f"{table[var].start} ({codes.get(table[var].start, '?')}) runs there; "
                         "use the FMI 2.0 FMUs in ecos, or the fmu engine with --fmi 3")
                 continue
