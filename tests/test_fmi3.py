@@ -82,6 +82,8 @@ def test_model_description_is_the_fmi2_one_from_the_same_table(fmu_dir, fmi3_roo
     assert cs.needsExecutionTool and cs.canHandleVariableCommunicationStepSize
     assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
     assert md3.guid != md2.guid  # its own build, its own instantiation token
+    assert (md3.description, md3.author) == (md2.description, md2.author)
+    assert md3.description and md3.author
 
 
 def test_the_fmi3_script_is_the_fmi2_one_plus_one_class():

@@ -93,6 +93,11 @@ class Fmi3Table:
         self.units = {}
         self.event_indicators = []
         super().__init__(**kwargs)
+        # pythonfmu's XML takes these from the class, pythonfmu3's from the instance, which
+        # Fmi2Slave.__init__ has just set to None: give it the class's
+        for attr in ("description", "author", "license", "version", "copyright"):
+            if getattr(type(self), attr, None) is not None:
+                setattr(self, attr, getattr(type(self), attr))
 
     # -- registration and XML: pythonfmu3's, not pythonfmu's ---------------------------------
     log_categories = Fmi3SlaveBase.log_categories
