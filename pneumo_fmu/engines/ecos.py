@@ -37,11 +37,19 @@ from pathlib import Path
 
 import numpy as np
 
-from ..fmi.interface import CONNECTIONS, FMU_NAMES, TABLES, start_values
+from ..fmi.interface import (
+    CONNECTIONS,
+    ENUMERATIONS,
+    FMI3_DIR,
+    FMU_NAMES,
+    TABLES,
+    start_values,
+)
 from ..model.config import RESULT_FIELDS, RunResult, SimulationConfig, result_dtype
 from .master import CoSimulationError
 
-__all__ = ["EcosUnavailable", "ecos_environment", "simulate_ecos", "run_fmu_in_ecos"]
+__all__ = ["EcosUnavailable", "ecos_environment", "simulate_ecos", "run_fmu_in_ecos",
+           "run_ssp_in_ecos"]
 
 _CONTROLLER = "SlidingModeController"
 
@@ -160,18 +168,36 @@ def _outputs(name):
     return [v.name for v in TABLES[name] if v.causality == "output"]
 
 
-def _parameter_set(params):
-    """``{"Instance::name": value}`` with Python ints for the Integer parameters."""
+def _parameter_set(params, fmi=2):
+    """``{"Instance::name": value}`` with Python ints for the Integer parameters.
+
+    ecos 0.7.2 skips FMI 3.0 Enumeration variables when it loads an FMU ("unsupported
+    type"), so it cannot set them: with ``fmi=3`` an enumerated parameter at its start value
+    is left out, and another value is refused with that reason, not run with the start.
+    """
     out = {}
     for name, values in params.items():
-        types = {v.name: v.type for v in TABLES[name]}
+        table = {v.name: v for v in TABLES[name]}
         for var, value in values.items():
-            out[f"{name}::{var}"] = int(value) if types[var] == "Integer" else float(value)
+            if fmi == 3 and var in ENUMERATIONS:
+                if int(value) != table[var].start:
+                    codes = {c: n for n, c in ENUMERATIONS[var].items()}
+                    raise CoSimulationError(
+                        f"{name}::{var} = {int(value)} ({codes.get(int(value), '?')}): ecos "
+                        "0.7.2 cannot set the FMI 3.0 Enumeration variables (it skips them: "
+                        "'unsupported type'), so only their start value "
+                        f"{table[var].start} ({codes.get(table[var].start, '?')}) runs there; "
+                        "use the FMI 2.0 FMUs in ecos, or the fmu engine with --fmi 3")
+                continue
+            out[f"{name}::{var}"] = int(value) if table[var].type == "Integer" else float(value)
     return out
 
 
-def _run(models, connections, parameters, identifiers, Ts, n_steps, isolated):
-    """Rows ``(time, identifiers...)`` after init and after each of ``n_steps`` steps."""
+def _run(models, connections, parameters, identifiers, Ts, n_steps, isolated, ssp=None,
+         parameter_set=None):
+    """Rows ``(time, identifiers...)`` after init and after each of ``n_steps`` steps: of the
+    system wired by the API from ``models``, ``connections`` and ``parameters``, or of the
+    unpacked SSP package ``ssp`` with its parameter set ``parameter_set`` (or none)."""
     EcosSimulation, EcosSimulationStructure = _import_ecospy()
     from ecospy import EcosLib
 
@@ -180,20 +206,23 @@ def _run(models, connections, parameters, identifiers, Ts, n_steps, isolated):
         env = ecos_environment(_proxy_bin(workdir)) if isolated else dict(os.environ)
         models = {name: Path(path).resolve() for name, path in models.items()}
         with _environment(env, workdir if isolated else None), _stdout_to_stderr():
-            structure = EcosSimulationStructure()
+            source = {"ssp_path": str(ssp)} if ssp is not None else {}
             try:
-                for name, path in models.items():
-                    uri = f"proxyfmu://localhost?file={path}" if isolated else str(path)
-                    structure.add_model(name, uri)
-                for src, dst in connections:
-                    structure.make_real_connection(src, dst)
-                structure.add_parameter_set("run", parameters)
+                if ssp is None:
+                    structure = EcosSimulationStructure()
+                    for name, path in models.items():
+                        uri = f"proxyfmu://localhost?file={path}" if isolated else str(path)
+                        structure.add_model(name, uri)
+                    for src, dst in connections:
+                        structure.make_real_connection(src, dst)
+                    structure.add_parameter_set("run", parameters)
+                    source, parameter_set = {"structure": structure}, "run"
             except Exception as exc:  # ecospy raises bare Exception with ecos's message
                 raise CoSimulationError(f"ecos cannot set up the system: {exc}") from None
             rows = np.empty((n_steps + 1, 1 + len(identifiers)))
             try:
-                with EcosSimulation(structure=structure, step_size=Ts) as sim:
-                    sim.init(parameter_set="run")
+                with EcosSimulation(step_size=Ts, **source) as sim:
+                    sim.init(parameter_set=parameter_set)
                     get = sim.get_real
                     rows[0] = [sim.get_time(), *(get(i) for i in identifiers)]
                     for k in range(1, n_steps + 1):
@@ -207,7 +236,7 @@ def _run(models, connections, parameters, identifiers, Ts, n_steps, isolated):
     return rows
 
 
-def simulate_ecos(config=None, fmu_dir="dist", record=None, isolated=False):
+def simulate_ecos(config=None, fmu_dir="dist", record=None, isolated=False, fmi=2):
     """Run the three FMUs in ecos for the config's duration.
 
     Parameters
@@ -221,6 +250,9 @@ def simulate_ecos(config=None, fmu_dir="dist", record=None, isolated=False):
         Output variables to record (default: all of :data:`RESULT_FIELDS` but ``time``).
     isolated : bool
         Run each FMU in its own ``proxyfmu`` process (see the module notes).
+    fmi : {2, 3}
+        Run the FMI 2.0 FMUs of ``fmu_dir``, or the FMI 3.0 variants in ``fmu_dir/fmi3/``
+        (ecos 0.7.2 reads FMI 3.0; it cannot set Enumerations: :func:`_parameter_set`).
 
     Returns
     -------
@@ -242,13 +274,14 @@ def simulate_ecos(config=None, fmu_dir="dist", record=None, isolated=False):
         if n not in owner:
             raise ValueError(
                 f"cannot record {n!r}: not an output of the FMUs ({', '.join(owner)})")
-    models = {name: Path(fmu_dir) / f"{name}.fmu" for name in FMU_NAMES}
+    folder = Path(fmu_dir) / FMI3_DIR if fmi == 3 else Path(fmu_dir)
+    models = {name: folder / f"{name}.fmu" for name in FMU_NAMES}
     for name, path in models.items():
         if not path.is_file():
             raise CoSimulationError(f"{name}: FMU {path} does not exist (pneumo-fmu build)")
     connections = [(f"{a}::{x}", f"{b}::{y}") for (a, x), (b, y) in CONNECTIONS]
     start = _time.perf_counter()
-    rows = _run(models, connections, _parameter_set(start_values(config)),
+    rows = _run(models, connections, _parameter_set(start_values(config), fmi),
                 [f"{owner[n]}::{n}" for n in record], config.Ts, config.n_steps, isolated)
     columns = []
     for j, n in enumerate(record):
@@ -289,3 +322,36 @@ def run_fmu_in_ecos(fmu, outputs, step_size, n_steps, parameters=None, isolated=
     params = {f"{name}::{k}": v for k, v in (parameters or {}).items()}
     return _run({name: fmu}, [], params, [f"{name}::{n}" for n in outputs], step_size,
                 n_steps, isolated)
+
+
+def run_ssp_in_ecos(ssp, outputs, step_size, n_steps, parameter_set=None):
+    """Run an SSP package of this project (``PneumaticServo.ssp``, FMI 2.0 or the FMI 3.0 one
+    of ``fmi3/``) in ecos, read by ecos's own SSP loader.
+
+    ecos 0.7.2 refuses the package's connections to system-level connectors, so it is given
+    :func:`pneumo_fmu.fmi.ssp.element_only_copy`; it applies at most one parameter set at
+    initialisation (``parameter_set``, e.g. ``"SlidingModeController_parameters"``; None: the
+    FMUs' start values), and it skips FMI 3.0 Enumeration variables.
+
+    Parameters
+    ----------
+    ssp : str or Path
+    outputs : sequence of str
+        ``"Component::variable"`` Reals to record.
+    step_size : float
+        [s]
+    n_steps : int
+    parameter_set : str, optional
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_steps + 1, 1 + len(outputs))``: ecos's time, then the outputs, after
+        initialisation and after each step.
+    """
+    from ..fmi.ssp import element_only_copy
+
+    with tempfile.TemporaryDirectory(prefix="pneumo-ecos-ssp-") as tmp:
+        folder = element_only_copy(ssp, Path(tmp) / "ssp")
+        return _run({}, [], {}, list(outputs), step_size, n_steps, False, ssp=folder,
+                    parameter_set=parameter_set)

@@ -46,12 +46,14 @@ __all__ = [
     "CONNECTIONS",
     "DEFAULT_EXPERIMENTS",
     "FMU_NAMES",
+    "FMI3_DIR",
     "GAUSS_SEIDEL_ORDER",
     "SERVO_NAME",
     "SERVO_VARIABLES",
     "SERVO_SOURCES",
     "ALL_FMU_NAMES",
     "VALVE_MODELS",
+    "ENUMERATIONS",
     "start_values",
     "servo_config",
 ]
@@ -70,6 +72,9 @@ FMU_NAMES = ("PneumaticPlant", "SlidingModeController", "ReferenceTrajectory")
 GAUSS_SEIDEL_ORDER = ("SlidingModeController", "PneumaticPlant", "ReferenceTrajectory")
 #: The closed loop as one FMU (``fmu_src/PneumaticServo.py``), for tools that import one FMU.
 SERVO_NAME = "PneumaticServo"
+#: Sub-folder of the FMU folder holding the FMI 3.0 variants of :data:`FMU_NAMES` (same file
+#: names as their FMI 2.0 versions; docs/fmi3.md).
+FMI3_DIR = "fmi3"
 #: Every FMU ``pneumo-fmu build`` writes.
 ALL_FMU_NAMES = (*FMU_NAMES, SERVO_NAME)
 #: Codes of the ``plant`` parameter of the closed-loop FMU.
@@ -439,6 +444,21 @@ TABLES = {
     "SlidingModeController": CONTROLLER_VARIABLES,
     "ReferenceTrajectory": TRAJECTORY_VARIABLES,
     SERVO_NAME: SERVO_VARIABLES,
+}
+
+#: Integer parameters of the three FMUs whose values are codes of named choices:
+#: ``{FMI name: {item: code}}``. The FMI 3.0 FMUs declare them as Enumerations of these items,
+#: the FMI 2.0 FMUs as Integers (same codes, same ranges).
+ENUMERATIONS = {
+    "valve_model": VALVE_MODELS,
+    "law": LAWS,
+    "accel": ACCEL_CODES,
+    "pressure_law": PRESSURE_LAWS,
+    "discretization": DISCRETIZATIONS,
+    "differentiator": DIFFERENTIATORS,
+    "observer": OBSERVERS,
+    "scenario": SCENARIO_CODES,
+    "pressure_reference": PRESSURE_REFERENCES,
 }
 
 #: Wiring of the coupling (docs/design.md, "Coupling semantics"):
