@@ -25,6 +25,7 @@ from .params import RHO0, T0_ISO, BenchParameters
 
 __all__ = [
     "iso6358_flow",
+    "iso6358_flow_array",
     "flow_factor",
     "valve_flow",
     "supply_flow",
@@ -71,6 +72,33 @@ def iso6358_flow(C, p_up, p_down, b_cr, T):
     if p_down > p_up:
         return -iso6358_flow(C, p_down, p_up, b_cr, T)
     return C * p_up * RHO0 * math.sqrt(T0_ISO / T) * flow_factor(p_down / p_up, b_cr)
+
+
+def iso6358_flow_array(C, p_up, p_down, b_cr, T):
+    """:func:`iso6358_flow` on arrays of pressures, for ``p_up >= p_down`` (no reversal).
+
+    Parameters
+    ----------
+    C : float
+        Sonic conductance [m3/(s.Pa)].
+    p_up, p_down : array_like
+        Upstream and downstream pressures [Pa], p_up >= p_down > 0.
+    b_cr : float
+        Critical pressure ratio [-].
+    T : float
+        Upstream temperature [K].
+
+    Returns
+    -------
+    numpy.ndarray
+        Mass flow [kg/s], the same doubles as :func:`iso6358_flow` to rounding (a test).
+    """
+    p_up = np.asarray(p_up, dtype=float)
+    ratio = np.clip(np.asarray(p_down, dtype=float) / p_up, 0.0, 1.0)
+    z = np.clip((np.minimum(ratio, _LAMINAR_RATIO) - b_cr) / (1.0 - b_cr), 0.0, 1.0)
+    f = np.sqrt(1.0 - z * z) * np.where(ratio > _LAMINAR_RATIO,
+                                        (1.0 - ratio) / (1.0 - _LAMINAR_RATIO), 1.0)
+    return C * p_up * RHO0 * math.sqrt(T0_ISO / T) * f
 
 
 def flow_factor(ratio, b_cr):
