@@ -314,6 +314,8 @@ _NEW_GAIN_ROWS = (
      "(0: model (3) alone)"),
     ("obs_v_c", "obs_v_c", "m/s", "Velocity scale of the observer's friction "
      "F_c tanh(v / v_c)"),
+    ("obs_F_ff", "obs_F_ff", "N", "Coulomb friction feedforward of the observer's prediction "
+     "on the desired velocity, F_ff tanh(v_d / v_c) (0: none)"),
 )
 
 CONTROLLER_VARIABLES = (

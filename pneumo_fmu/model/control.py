@@ -76,6 +76,7 @@ __all__ = [
     "implicit_super_twisting_sigma",
     "OBSERVERS",
     "model_observer",
+    "observer_friction",
     "SlidingModeController",
     "check_gains",
     "estimate_bounds",
@@ -719,14 +720,14 @@ def implicit_super_twisting_sigma(x1, x2, z, c, k, h):
     return w - c * x2, z_next
 
 
-def model_observer(xh, meas, u, h, cm, omega, l_p, F_c=0.0, v_c=0.01):
+def model_observer(xh, meas, u, h, cm, omega, l_p, F_c=0.0, v_c=0.01, F_ff=0.0, v_d=0.0):
     """One sample of the high-gain observer of model (3) driven by the known inputs.
 
     The estimate xh = (y^, v^, d^, p_P^, p_N^) is predicted over the last hold period with
     the inputs u = (u_P, u_N) that were applied (forward Euler on model (3), with a nominal
-    Coulomb friction F_c tanh(v / v_c) when F_c > 0):
+    Coulomb friction F_f of :func:`observer_friction` when F_c or F_ff > 0):
 
-        y^' = v^,   v^' = (S_P p_P^ - S_N p_N^ - b v^ - F_c tanh(v^ / v_c) - F_ext) / M + d^,
+        y^' = v^,   v^' = (S_P p_P^ - S_N p_N^ - b v^ - F_f - F_ext) / M + d^,
         d^' = 0
         p_X^' = krT / V_X(y^) (phi(p_X^) + psi(p_X^, sgn u_X) u_X) -/+ k S_X p_X^ v^ / V_X  (O1)
 
@@ -760,6 +761,10 @@ def model_observer(xh, meas, u, h, cm, omega, l_p, F_c=0.0, v_c=0.01):
         Nominal Coulomb friction of the prediction [N] (0: model (3) as it is).
     v_c : float
         Velocity scale of its regularisation [m/s].
+    F_ff : float
+        Friction feedforward on the desired velocity [N] (0: none).
+    v_d : float
+        Desired velocity [m/s] (used only when F_ff > 0).
 
     Returns
     -------
@@ -771,8 +776,8 @@ def model_observer(xh, meas, u, h, cm, omega, l_p, F_c=0.0, v_c=0.01):
     V_P, V_N = chamber_volumes(y, cm)
     vm = cm.valve
     a = (cm.S_P * p_P - cm.S_N * p_N - cm.b * v - cm.F_ext) / cm.M + d
-    if F_c > 0.0:
-        a -= F_c * math.tanh(v / v_c) / cm.M
+    if F_c > 0.0 or F_ff > 0.0:
+        a -= observer_friction(v, v_d, F_c, F_ff, v_c) / cm.M
     dp_P = cm.krT / V_P * (vm.phi_of(p_P) + vm.psi(p_P, u_P > 0.0) * u_P) \
         - cm.k * cm.S_P * p_P * v / V_P
     dp_N = cm.krT / V_N * (vm.phi_of(p_N) + vm.psi(p_N, u_N > 0.0) * u_N) \
@@ -783,6 +788,22 @@ def model_observer(xh, meas, u, h, cm, omega, l_p, F_c=0.0, v_c=0.01):
     kp = min(l_p * h, 1.0)
     return [y + 3.0 * wh * e_y, v + 3.0 * omega * wh * e_y, d + omega * omega * wh * e_y,
             p_P + kp * (meas[2] - p_P), p_N + kp * (meas[3] - p_N)]
+
+
+def observer_friction(v, v_d, F_c, F_ff, v_c):
+    """Coulomb friction of the observer's prediction [N].
+
+        F_f = F_c tanh(v^ / v_c) + F_ff tanh(v_d / v_c)                                  (O3)
+
+    The first term follows the estimated velocity v^ [m/s]: exact in sliding, but at rest,
+    where the friction is static, its sign flips with the noise on v^ (a stiction plant then
+    hunts). The second, a feedforward on the desired velocity v_d [m/s], vanishes at rest.
+    F_c, F_ff [N]; v_c [m/s].
+
+    >>> observer_friction(0.0, 0.0, 30.0, 50.0, 0.01)
+    0.0
+    """
+    return F_c * math.tanh(v / v_c) + F_ff * math.tanh(v_d / v_c)
 
 
 class SlidingModeController:
@@ -1017,7 +1038,7 @@ class SlidingModeController:
         if self.differentiator == "levant":
             v = self.v_est  # the differentiator's z_0: the velocity, filtered
         if self.observer != "none":
-            y, v, p_P, p_N, a = self._observe(meas, h)
+            y, v, p_P, p_N, a = self._observe(meas, h, ref[1])
         lam = g.lambda_
         s1 = lam * (y - ref[0]) + (v - ref[1])
         s1_dot = lam * (v - ref[1]) + (a - ref[2])
@@ -1068,19 +1089,19 @@ class SlidingModeController:
                 w2, z_next = super_twisting(s2, self.z_st, k1s, k2s, h)
         return w1, w2, z_next
 
-    def _observe(self, meas, h):
+    def _observe(self, meas, h, v_d):
         """Estimates ``(y, v, p_P, p_N, a)`` of the model observer at this sample."""
-        cm = self.model
+        cm, g = self.model, self.gains
         if self.x_obs is None:
             self.x_obs = [meas[0], 0.0, 0.0, meas[2], meas[3]]
         else:
             self.x_obs = model_observer(self.x_obs, meas, self.outputs[:2], h, cm,
-                                        self.gains.obs_omega, self.gains.obs_lp,
-                                        self.gains.obs_F_c, self.gains.obs_v_c)
+                                        g.obs_omega, g.obs_lp, g.obs_F_c, g.obs_v_c,
+                                        g.obs_F_ff, v_d)
         y, v, d, p_P, p_N = self.x_obs
         a = (cm.S_P * p_P - cm.S_N * p_N - cm.b * v - cm.F_ext) / cm.M + d
-        if self.gains.obs_F_c > 0.0:
-            a -= self.gains.obs_F_c * math.tanh(v / self.gains.obs_v_c) / cm.M
+        if g.obs_F_c > 0.0 or g.obs_F_ff > 0.0:
+            a -= observer_friction(v, v_d, g.obs_F_c, g.obs_F_ff, g.obs_v_c) / cm.M
         return y, v, p_P, p_N, a
 
     def _continuous_position(self, s1, s1_dot, h, implicit):

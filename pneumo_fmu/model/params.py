@@ -399,6 +399,10 @@ class ControllerGains(_Validated):
         Nominal Coulomb friction in the observer's prediction [N] (0: model (3) alone).
     obs_v_c : float
         Velocity scale of that friction's regularisation F_c tanh(v / v_c) [m/s].
+    obs_F_ff : float
+        Coulomb friction feedforward in the observer's prediction [N]:
+        obs_F_ff tanh(v_d / obs_v_c) on the desired velocity v_d, so that it vanishes at
+        rest, where the friction is static and its sign unknown (0: none).
     """
 
     lambda_: float = 20.0
@@ -419,6 +423,7 @@ class ControllerGains(_Validated):
     obs_lp: float = 100.0
     obs_F_c: float = 0.0
     obs_v_c: float = 0.01
+    obs_F_ff: float = 0.0
 
     def __post_init__(self):
         for name in ("lambda_", "lambda_m", "lambda_M", "alpha", "k"):
@@ -436,6 +441,7 @@ class ControllerGains(_Validated):
         check_range("obs_lp", self.obs_lp, 0.0)
         check_range("obs_F_c", self.obs_F_c, 0.0, low_open=False)
         check_range("obs_v_c", self.obs_v_c, 0.0)
+        check_range("obs_F_ff", self.obs_F_ff, 0.0, low_open=False)
         if self.diff_order != int(self.diff_order):
             raise ValueError(f"parameter diff_order = {self.diff_order!r} is not an integer in "
                              "[1, 5]")
