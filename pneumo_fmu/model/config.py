@@ -358,7 +358,8 @@ def _preset(name, description, options=None, gains=None):
 #: ``low-chattering`` is twisting with lower switching gains (the switching covers only the
 #: residual left by the nominal equivalent control and Levant's estimate of the unmodelled
 #: acceleration), the super-twisting pressure law, equivalent control and Levant's
-#: differentiator with the nominal model as its known part.
+#: differentiator with the nominal model as its known part. ``continuous`` and
+#: ``continuous-stiction`` are the continuous laws of docs/controller.md.
 PRESETS = MappingProxyType({p.name: p for p in (
     _preset("paper", "the paper: twisting (34) or prescribed law (35)-(36), SMC (33)"),
     _preset(
@@ -378,6 +379,15 @@ PRESETS = MappingProxyType({p.name: p for p in (
          "observer": "high-gain"},
         {"lambda_": 60.0, "c_sigma": 60.0, "L_y": 300.0, "obs_omega": 80.0, "obs_F_c": 30.0,
          "obs_v_c": 0.01},
+    ),
+    _preset(
+        "continuous-stiction",
+        "continuous for a plant with stiction: the observer's friction a 50 N feedforward on "
+        "the desired velocity (none on its estimate), L_y 100",
+        {"law": "super-twisting", "pressure_law": "super-twisting", "equivalent_control": True,
+         "observer": "high-gain"},
+        {"lambda_": 60.0, "c_sigma": 60.0, "L_y": 100.0, "obs_omega": 80.0, "obs_F_c": 0.0,
+         "obs_F_ff": 50.0, "obs_v_c": 0.01},
     ),
 )})
 

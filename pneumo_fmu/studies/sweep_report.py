@@ -26,8 +26,8 @@ __all__ = ["DEFAULT_BOUNDS", "GROUP_COLUMNS", "BAND_PERCENTILES", "input_columns
 
 #: The paper's result: 3 mm max position error (twisting law, experiment).
 DEFAULT_BOUNDS = {"max_pos_error_mm": 3.0}
-#: Categorical inputs a summary is grouped by when they vary (the law first).
-GROUP_COLUMNS = ("law", "scenario", "fidelity", "coupling", "accel")
+#: Categorical inputs a summary is grouped by when they vary (the law first, then the preset).
+GROUP_COLUMNS = ("law", "preset", "scenario", "fidelity", "coupling", "accel")
 _NOT_INPUTS = {*ID_COLUMNS, *STATUS_COLUMNS, *METRIC_COLUMNS, *TIMING_COLUMNS}
 _HIST_METRICS = ("max_pos_error_mm", "steady_pos_error_mm", "max_pressure_error_bar", "air_g",
                  "reaching_time_s")

@@ -1,0 +1,77 @@
+"""Stiction hunting of the continuous law on the bench plant, and the friction feedforward.
+
+    python benchmarks/bench_hunting.py [OUT.png]
+
+Runs the 8 s tracking scenario on the bench plant (reference engine) with the paper's
+twisting, the preset ``continuous`` (its observer's friction follows the estimated velocity,
+obs_F_c) and ``continuous`` with the friction as a feedforward on the desired velocity
+(obs_F_ff, :data:`FEEDFORWARD`); prints each run's metrics and the velocity reversals in the
+second half of each dwell, and draws the position error and the velocity over the high dwell
+(default docs/figures/bench_hunting.png).
+"""
+
+from __future__ import annotations
+
+import sys
+
+#: The friction-feedforward variant of ``continuous`` on the bench plant (its gains).
+FEEDFORWARD = {"obs_F_c": 0.0, "obs_F_ff": 50.0, "L_y": 100.0}
+
+RUNS = (("paper's twisting", "paper", {}),
+        ("continuous (observer friction on v^)", "continuous", {}),
+        ("continuous, friction feedforward on v_d", "continuous", FEEDFORWARD))
+
+
+def reversals(data, dwells):
+    """Velocity sign changes in the second half of each dwell ``[(a, b), ...]``."""
+    import numpy as np
+
+    t = data["time"]
+    out = []
+    for a, b in dwells:
+        v = data["v"][(t >= a + 0.5 * (b - a)) & (t <= b)]
+        out.append(int(np.count_nonzero(np.diff(np.sign(v)) != 0)))
+    return out
+
+
+def main(argv=None):
+    from pneumo_fmu.engines.monolithic import simulate_reference
+    from pneumo_fmu.model.config import preset_config
+
+    argv = sys.argv[1:] if argv is None else argv
+    out = argv[0] if argv else "docs/figures/bench_hunting.png"
+    results = []
+    for label, preset, gains in RUNS:
+        r = simulate_reference(preset_config(preset, plant="bench", gains=gains))
+        m = r.metrics
+        dwells = r.config.trajectory_params().dwell_intervals(r.config.duration)
+        print(f"{label:42s} max e_y {m['max_pos_error_mm']:.3f} mm  steady "
+              f"{m['steady_pos_error_mm']:.3f} mm  TV u_P {m['tv_uP_V_per_s']:6.1f}  TV u_N "
+              f"{m['tv_uN_V_per_s']:7.1f} V/s  velocity reversals per dwell "
+              f"{reversals(r.data, dwells)}")
+        results.append((label, r.data))
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    for label, d in results:
+        mask = (d["time"] >= 2.6) & (d["time"] <= 5.25)
+        ax1.plot(d["time"][mask], 1e3 * (d["y"] - d["y_d"])[mask], lw=0.8, label=label)
+        ax2.plot(d["time"][mask], 1e3 * d["v"][mask], lw=0.8, label=label)
+    ax1.set_ylabel("y - y_d [mm]")
+    ax2.set_ylabel("v [mm/s]")
+    ax2.set_xlabel("time [s] (high dwell from 2.75 s)")
+    for ax in (ax1, ax2):
+        ax.grid(True, lw=0.3)
+    ax1.legend(fontsize=8)
+    fig.suptitle("bench plant (LuGre friction, F_s 80 N > F_C 50 N), high dwell")
+    fig.tight_layout()
+    fig.savefig(out, dpi=80)
+    print(f"figure written to {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
