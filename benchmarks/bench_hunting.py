@@ -4,9 +4,9 @@
 
 Runs the 8 s tracking scenario on the bench plant (reference engine) with the paper's
 twisting, the preset ``continuous`` (its observer's friction follows the estimated velocity,
-obs_F_c) and ``continuous`` with the friction as a feedforward on the desired velocity
-(obs_F_ff, :data:`FEEDFORWARD`); prints each run's metrics and the velocity reversals in the
-second half of each dwell, and draws the position error and the velocity over the high dwell
+obs_F_c) and the preset ``continuous-stiction`` (the friction a feedforward on the desired
+velocity, obs_F_ff); prints each run's metrics and the peak-to-peak position error
+over the second half of each dwell, and draws the position error and the velocity over the high dwell
 (default docs/figures/bench_hunting.png).
 """
 
@@ -14,23 +14,18 @@ from __future__ import annotations
 
 import sys
 
-#: The friction-feedforward variant of ``continuous`` on the bench plant (its gains).
-FEEDFORWARD = {"obs_F_c": 0.0, "obs_F_ff": 50.0, "L_y": 100.0}
-
-RUNS = (("paper's twisting", "paper", {}),
-        ("continuous (observer friction on v^)", "continuous", {}),
-        ("continuous, friction feedforward on v_d", "continuous", FEEDFORWARD))
+RUNS = (("paper's twisting", "paper"),
+        ("continuous (observer friction on v^)", "continuous"),
+        ("continuous-stiction (feedforward on v_d)", "continuous-stiction"))
 
 
-def reversals(data, dwells):
-    """Velocity sign changes in the second half of each dwell ``[(a, b), ...]``."""
-    import numpy as np
-
+def peak_to_peak(data, dwells):
+    """Peak-to-peak position error [mm] over the second half of each dwell ``[(a, b), ...]``."""
     t = data["time"]
     out = []
     for a, b in dwells:
-        v = data["v"][(t >= a + 0.5 * (b - a)) & (t <= b)]
-        out.append(int(np.count_nonzero(np.diff(np.sign(v)) != 0)))
+        e = (data["y"] - data["y_d"])[(t >= a + 0.5 * (b - a)) & (t <= b)]
+        out.append(round(float(e.max() - e.min()) * 1e3, 2))
     return out
 
 
@@ -41,14 +36,14 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     out = argv[0] if argv else "docs/figures/bench_hunting.png"
     results = []
-    for label, preset, gains in RUNS:
-        r = simulate_reference(preset_config(preset, plant="bench", gains=gains))
+    for label, preset in RUNS:
+        r = simulate_reference(preset_config(preset, plant="bench"))
         m = r.metrics
         dwells = r.config.trajectory_params().dwell_intervals(r.config.duration)
         print(f"{label:42s} max e_y {m['max_pos_error_mm']:.3f} mm  steady "
               f"{m['steady_pos_error_mm']:.3f} mm  TV u_P {m['tv_uP_V_per_s']:6.1f}  TV u_N "
-              f"{m['tv_uN_V_per_s']:7.1f} V/s  velocity reversals per dwell "
-              f"{reversals(r.data, dwells)}")
+              f"{m['tv_uN_V_per_s']:7.1f} V/s  peak-to-peak error per dwell "
+              f"{peak_to_peak(r.data, dwells)} mm")
         results.append((label, r.data))
     import matplotlib
 

@@ -1,7 +1,8 @@
 """Side-by-side comparison of the paper's laws and the options beyond the paper.
 
-``pneumo-fmu compare`` runs each configuration of :data:`CONFIGURATIONS` on the realistic
-plant for the tracking and convergence scenarios, prints one table (max, steady-state and RMS
+``pneumo-fmu compare`` runs each configuration of :data:`CONFIGURATIONS` on a plant (the
+realistic one by default; ``--plant bench`` gives the bench rows of docs/bench.md) for each
+scenario, prints one table (max, steady-state and RMS
 position error, max pressure error, total variation of each input, air consumption, reaching
 time), writes it as ``compare.csv`` and ``compare.md``, and draws, per scenario, the errors,
 the controls and the amplitude spectrum of the inputs of every configuration side by side
@@ -48,6 +49,7 @@ CONFIGURATIONS = (
      {"observer": "none", "differentiator": "levant", "accel": "model"}),
     ("paper, min-air pressure", "paper", {"pressure_reference": "min-air"}),
     ("continuous, min-air pressure", "continuous", {"pressure_reference": "min-air"}),
+    ("continuous-stiction (friction feedforward)", "continuous-stiction", {}),
 )
 
 
@@ -151,7 +153,7 @@ def amplitude_spectrum(t, u):
     return np.fft.rfftfreq(u.size, dt), amp
 
 
-def plot_comparison(runs, outdir, scenario):
+def plot_comparison(runs, outdir, scenario, plant="realistic"):
     """Draw the runs of one scenario side by side into ``compare_<scenario>.png``.
 
     Parameters
@@ -160,6 +162,8 @@ def plot_comparison(runs, outdir, scenario):
         Label and result of each configuration.
     outdir : str or Path
     scenario : str
+    plant : str
+        The plant fidelity, for the title.
 
     Returns
     -------
@@ -198,7 +202,7 @@ def plot_comparison(runs, outdir, scenario):
     axes[3, 0].set_ylim(-10.5, 10.5)
     if scenario == "convergence":
         axes[0, 0].set_yscale("symlog", linthresh=1.0)
-    fig.suptitle(f"realistic plant, {scenario} scenario: errors, inputs and their spectra",
+    fig.suptitle(f"{plant} plant, {scenario} scenario: errors, inputs and their spectra",
                  fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.98))
     outdir = Path(outdir)
@@ -265,7 +269,7 @@ def compare(configs=None, scenarios=("tracking", "convergence"), *, engine="refe
             if echo:
                 echo(f"  ran {scenario:<11s} {label} ({result.wall_time:.2f} s)")
         if out is not None and plot:
-            figures.append(plot_comparison(runs, out, scenario))
+            figures.append(plot_comparison(runs, out, scenario, plant))
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
@@ -277,7 +281,8 @@ def compare(configs=None, scenarios=("tracking", "convergence"), *, engine="refe
 def _cmd_compare(args):
     from ..model.reference import SCENARIOS
 
-    scenarios = tuple(args.scenario) if args.scenario else SCENARIOS
+    scenarios = tuple(args.scenario) if args.scenario else tuple(
+        s for s in SCENARIOS if args.plant != "bench" or s != "disturbance")
     if args.engine == "fmu":
         from ..fmi.build import ensure_fmus
 
@@ -316,7 +321,8 @@ def add_compare_command(subparsers):
     cmp.add_argument("--out", default="compare", metavar="DIR",
                      help="folder of compare.csv, compare.md and the figures (default: compare)")
     cmp.add_argument("--scenario", choices=SCENARIOS, action="append", default=None,
-                     help="scenario to run (repeatable; default: all)")
+                     help="scenario to run (repeatable; default: all, but disturbance on the "
+                          "bench plant, which does not model the load step)")
     cmp.add_argument("--engine", choices=("reference", "fmu"), default="reference",
                      help="reference: the monolithic library loop (default); fmu: the FMUs")
     cmp.add_argument("--fmu-dir", default="dist", metavar="DIR",
