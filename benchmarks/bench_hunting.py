@@ -5,9 +5,9 @@
 Runs the 8 s tracking scenario on the bench plant (reference engine) with the paper's
 twisting, the preset ``continuous`` (its observer's friction follows the estimated velocity,
 obs_F_c) and the preset ``continuous-stiction`` (the friction a feedforward on the desired
-velocity, obs_F_ff); prints each run's metrics and the peak-to-peak position error
-over the second half of each dwell, and draws the position error and the velocity over the high dwell
-(default docs/figures/bench_hunting.png).
+velocity, obs_F_ff); prints each run's metrics and the peak-to-peak position error over
+the second half of each dwell, and draws the position error and the velocity over the high
+dwell (default docs/figures/bench_hunting.png).
 """
 
 from __future__ import annotations

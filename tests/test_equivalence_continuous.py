@@ -1,5 +1,6 @@
-"""The FMUs behave as the library does for the continuous laws, the observer, the minimum-air
-pressure reference and the disturbance scenario's load step (Gauss-Seidel)."""
+"""The FMUs behave as the library does for the continuous laws, the observer (with its friction
+feedforward), the minimum-air pressure reference and the disturbance scenario's load step
+(Gauss-Seidel)."""
 
 import pytest
 
@@ -13,6 +14,7 @@ from pneumo_fmu.model.config import preset_config
     ("continuous", {"law": "continuous-twisting", "discretization": "implicit",
                     "stop_time": 3.0}),
     ("paper", {"law": "discontinuous-integral", "plant": "ideal", "stop_time": 3.0}),
+    ("continuous-stiction", {"plant": "bench", "stop_time": 3.0}),
 ])
 def test_fmu_engine_reproduces_the_reference_engine(fmu_dir, preset, options):
     config = preset_config(preset, **options)

@@ -1,0 +1,104 @@
+"""The friction feedforward of the observer and the preset continuous-stiction on the bench
+plant, and the air floor of a leaking three-way valve (issue: continuous valve commands and
+the air the second degree of freedom can save, second part)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pneumo_fmu.engines.monolithic import simulate_reference
+from pneumo_fmu.model.airfloor import air_floor, holding_draw, null_pressure
+from pneumo_fmu.model.config import PRESETS, preset_config
+from pneumo_fmu.model.control import SlidingModeController, model_observer, observer_friction
+from pneumo_fmu.model.params import BenchParameters, ControllerGains
+from pneumo_fmu.model.reference import TrajectoryParameters
+from pneumo_fmu.model.valve import iso6358_flow, iso6358_flow_array
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def test_friction_feedforward_follows_the_desired_velocity_only():
+    assert observer_friction(0.3, 0.0, 0.0, 50.0, 0.01) == 0.0  # at rest: no friction
+    assert observer_friction(-0.3, 0.2, 0.0, 50.0, 0.01) == pytest.approx(50.0)
+    assert observer_friction(0.2, 0.0, 30.0, 0.0, 0.01) == pytest.approx(30.0)
+
+
+def test_feedforward_changes_the_observers_prediction_in_motion_only():
+    ctrl = SlidingModeController("super-twisting", observer="high-gain")
+    cm = ctrl.model
+    xh, meas, u = [0.0, 0.05, 0.0, 3e5, 3.3e5], (0.0, 0.05, 3e5, 3.3e5), (1.0, -1.0)
+    base = model_observer(xh, meas, u, 1e-3, cm, 80.0, 100.0)
+    rest = model_observer(xh, meas, u, 1e-3, cm, 80.0, 100.0, F_ff=50.0, v_d=0.0)
+    moving = model_observer(xh, meas, u, 1e-3, cm, 80.0, 100.0, F_ff=50.0, v_d=0.1)
+    assert rest == base
+    assert moving[1] == pytest.approx(base[1] - 1e-3 * 50.0 * np.tanh(10.0) / cm.M)
+
+
+def test_bad_feedforward_is_refused_with_its_range():
+    with pytest.raises(ValueError, match="obs_F_ff"):
+        ControllerGains(obs_F_ff=-1.0)
+
+
+def test_continuous_hunts_on_the_bench_and_the_stiction_preset_does_not():
+    """Bench plant, 8 s: the limit cycle of continuous, and the fix against paper's twisting."""
+    paper = simulate_reference(preset_config("paper", plant="bench")).metrics
+    cont = simulate_reference(preset_config("continuous", plant="bench")).metrics
+    fix = simulate_reference(preset_config("continuous-stiction", plant="bench")).metrics
+    assert cont["steady_pos_error_mm"] > paper["steady_pos_error_mm"]  # it hunts
+    assert fix["max_pos_error_mm"] <= paper["max_pos_error_mm"]
+    assert fix["steady_pos_error_mm"] <= paper["steady_pos_error_mm"]
+    for key in ("tv_uP_V_per_s", "tv_uN_V_per_s"):
+        assert fix[key] <= paper[key] / 10.0, key
+    assert PRESETS["continuous-stiction"].gains["obs_F_c"] == 0.0
+
+
+def test_array_flow_is_the_iso6358_flow():
+    b = BenchParameters()
+    p = np.linspace(1.05e5, 7e5, 400)
+    want = [iso6358_flow(5e-10, b.p_s, x, b.b_cr, b.T) for x in p]
+    np.testing.assert_allclose(iso6358_flow_array(5e-10, b.p_s, p, b.b_cr, b.T), want,
+                               rtol=1e-12, atol=0.0)
+
+
+def test_the_leak_at_rest_depends_on_the_pressure_held():
+    """Flat (choked supply leak) at low pressure, least at the null pressure."""
+    b = BenchParameters()
+    p0 = null_pressure(b)
+    assert 3e5 < p0 < b.p_s
+    low = holding_draw(np.array([1.5e5, 2.0e5]), b)
+    assert low[0] == pytest.approx(low[1], rel=1e-12)
+    p = np.linspace(1.2e5, 6.9e5, 300)
+    assert abs(p[np.argmin(holding_draw(p, b))] - p0) < 0.02e5
+    assert float(holding_draw(p0, b)) < 0.8 * low[0]
+
+
+def test_air_floor_is_below_every_measured_run_and_rises_with_the_lowest_pressure():
+    coarse = {"n_levels": 41, "dt": 0.05}
+    floor, t, p_P, p_N = air_floor(**coarse)
+    assert t[-1] == pytest.approx(8.0) and p_P[0] == p_P[-1]
+    assert min(p_P.min(), p_N.min()) >= 1.1e5 - 1e-6
+    leak_only = 8.0 * 2 * float(holding_draw(2e5))
+    assert 0.9 * leak_only < floor
+    higher = air_floor(p_lo=2e5, **coarse)[0]
+    assert higher > floor
+    tp = TrajectoryParameters(pressure_reference="min-air")
+    run = simulate_reference(preset_config("continuous", trajectory=tp)).metrics
+    assert higher < run["air_g"] * 1e-3
+
+
+def test_the_continuous_uncertainty_example_draws_the_same_benches():
+    from pneumo_fmu.studies.sweep_spec import case_config, expand_cases, load_spec
+
+    spec = load_spec(EXAMPLES / "bench-uncertainty-continuous.toml")
+    base = load_spec(EXAMPLES / "bench-uncertainty.toml")
+    assert spec.random == base.random and spec.samples == base.samples
+    cases = expand_cases(spec).cases
+    assert len(cases) == 400
+    assert {c.inputs["preset"] for c in cases} == {"continuous", "continuous-stiction"}
+    for preset in ("continuous", "continuous-stiction"):  # a small case of the sweep: one draw
+        case = next(c for c in cases if c.inputs["preset"] == preset)
+        config, _ = case_config(case.inputs)
+        assert config.plant == "bench" and config.gains == PRESETS[preset].controller_gains()
+        metrics = simulate_reference(config).metrics
+        assert np.isfinite(metrics["max_pos_error_mm"]) and metrics["max_pos_error_mm"] > 0
