@@ -58,12 +58,13 @@ def main(argv=None):
     ax1.set_ylabel("y - y_d [mm]")
     ax2.set_ylabel("v [mm/s]")
     ax2.set_xlabel("time [s] (high dwell from 2.75 s)")
-    for ax in (ax1, ax2):
-        ax.grid(True, lw=0.3)
+    ax1.grid(True, lw=0.3)
+    ax2.grid(True, lw=0.3)
     ax1.legend(fontsize=8)
     fig.suptitle("bench plant (LuGre friction, F_s 80 N > F_C 50 N), high dwell")
     fig.tight_layout()
     fig.savefig(out, dpi=80)
+    plt.close(fig)
     print(f"figure written to {out}")
     return 0
 

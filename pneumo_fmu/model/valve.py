@@ -75,23 +75,10 @@ def iso6358_flow(C, p_up, p_down, b_cr, T):
 
 
 def iso6358_flow_array(C, p_up, p_down, b_cr, T):
-    """:func:`iso6358_flow` on arrays of pressures, for ``p_up >= p_down`` (no reversal).
+    """:func:`iso6358_flow` [kg/s] on arrays ``p_up >= p_down`` [Pa] (no reversal).
 
-    Parameters
-    ----------
-    C : float
-        Sonic conductance [m3/(s.Pa)].
-    p_up, p_down : array_like
-        Upstream and downstream pressures [Pa], p_up >= p_down > 0.
-    b_cr : float
-        Critical pressure ratio [-].
-    T : float
-        Upstream temperature [K].
-
-    Returns
-    -------
-    numpy.ndarray
-        Mass flow [kg/s], the same doubles as :func:`iso6358_flow` to rounding (a test).
+    The arguments and units are those of :func:`iso6358_flow`; the pressures may be arrays
+    (broadcast). The result equals :func:`iso6358_flow` to rounding (a test).
     """
     p_up = np.asarray(p_up, dtype=float)
     ratio = np.clip(np.asarray(p_down, dtype=float) / p_up, 0.0, 1.0)
