@@ -65,3 +65,15 @@ def test_spectrum_and_rms_metric():
     data = np.zeros(3, dtype=[("y", float), ("y_d", float)])
     data["y"] = [1e-3, -1e-3, 1e-3]
     assert rms_position_error(data) == pytest.approx(1.0)
+
+
+def test_compare_on_the_bench_plant_runs_every_scenario_but_the_load_step(tmp_path, capsys):
+    args = _parser().parse_args(["compare", "--out", str(tmp_path), "--plant", "bench",
+                                 "--stop-time", "0.1", "--no-plot"])
+    assert args.func(args) == 0
+    out = capsys.readouterr().out
+    assert "plant bench, scenarios tracking, convergence\n" in out
+    assert out.count("continuous-stiction") == 2 * 2  # label and run-with, two scenarios
+    with open(tmp_path / "compare.csv") as fh:
+        table = list(csv.DictReader(fh))
+    assert {r["scenario"] for r in table} == {"tracking", "convergence"}
