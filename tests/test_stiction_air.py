@@ -22,6 +22,19 @@ def test_friction_feedforward_follows_the_desired_velocity_only():
     assert observer_friction(0.3, 0.0, 0.0, 50.0, 0.01) == 0.0  # at rest: no friction
     assert observer_friction(-0.3, 0.2, 0.0, 50.0, 0.01) == pytest.approx(50.0)
     assert observer_friction(0.2, 0.0, 30.0, 0.0, 0.01) == pytest.approx(30.0)
+    # while the reference moves the feedforward replaces the term on the estimate
+    assert observer_friction(-0.3, 0.2, 30.0, 50.0, 0.01, 0.003) == pytest.approx(50.0)
+    assert observer_friction(0.0, 0.003, 0.0, 30.0, 0.01, 0.003) == pytest.approx(
+        30.0 * np.tanh(1.0))
+    assert observer_friction(-0.3, 0.2, 30.0, 0.0, 0.01) == pytest.approx(-30.0)
+
+
+def test_the_friction_sign_from_the_reference_removes_the_start_of_motion_error():
+    """The preset continuous against the same gains with the friction on the estimate only."""
+    ff = simulate_reference(preset_config("continuous")).metrics
+    est = simulate_reference(preset_config("continuous", gains={"obs_F_ff": 0.0})).metrics
+    assert ff["max_pos_error_mm"] < 0.5 * est["max_pos_error_mm"]
+    assert ff["steady_pos_error_mm"] < est["steady_pos_error_mm"]
 
 
 def test_feedforward_changes_the_observers_prediction_in_motion_only():
@@ -38,6 +51,8 @@ def test_feedforward_changes_the_observers_prediction_in_motion_only():
 def test_bad_feedforward_is_refused_with_its_range():
     with pytest.raises(ValueError, match="obs_F_ff"):
         ControllerGains(obs_F_ff=-1.0)
+    with pytest.raises(ValueError, match="obs_v_ff"):
+        ControllerGains(obs_v_ff=0.0)
 
 
 def test_continuous_hunts_on_the_bench_and_the_stiction_preset_does_not():

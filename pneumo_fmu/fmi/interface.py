@@ -314,8 +314,10 @@ _NEW_GAIN_ROWS = (
      "(0: model (3) alone)"),
     ("obs_v_c", "obs_v_c", "m/s", "Velocity scale of the observer's friction "
      "F_c tanh(v / v_c)"),
-    ("obs_F_ff", "obs_F_ff", "N", "Coulomb friction feedforward of the observer's prediction "
-     "on the desired velocity, F_ff tanh(v_d / v_c) (0: none)"),
+    ("obs_F_ff", "obs_F_ff", "N", "Coulomb friction feedforward of the observer's prediction: "
+     "F_ff tanh(v_d / v_ff) on the desired velocity while the reference moves, instead of "
+     "the term on the estimate (0: none)"),
+    ("obs_v_ff", "obs_v_ff", "m/s", "Velocity scale of the observer's friction feedforward"),
 )
 
 CONTROLLER_VARIABLES = (

@@ -374,20 +374,20 @@ PRESETS = MappingProxyType({p.name: p for p in (
         "continuous",
         "super-twisting on s1' + c s1 (lambda 60, c 60, L_y 300) + super-twisting pressure law, "
         "equivalent control, high-gain observer on model (3) with a nominal 30 N Coulomb "
-        "friction (80 rad/s)",
+        "friction, its sign from the desired velocity while the reference moves (80 rad/s)",
         {"law": "super-twisting", "pressure_law": "super-twisting", "equivalent_control": True,
          "observer": "high-gain"},
         {"lambda_": 60.0, "c_sigma": 60.0, "L_y": 300.0, "obs_omega": 80.0, "obs_F_c": 30.0,
-         "obs_v_c": 0.01},
+         "obs_v_c": 0.01, "obs_F_ff": 30.0, "obs_v_ff": 3e-3},
     ),
     _preset(
         "continuous-stiction",
         "continuous for a plant with stiction: the observer's friction a 50 N feedforward on "
-        "the desired velocity (none on its estimate), L_y 100",
+        "the desired velocity (scale 10 mm/s), none at rest, L_y 100",
         {"law": "super-twisting", "pressure_law": "super-twisting", "equivalent_control": True,
          "observer": "high-gain"},
         {"lambda_": 60.0, "c_sigma": 60.0, "L_y": 100.0, "obs_omega": 80.0, "obs_F_c": 0.0,
-         "obs_F_ff": 50.0, "obs_v_c": 0.01},
+         "obs_F_ff": 50.0, "obs_v_c": 0.01, "obs_v_ff": 0.01},
     ),
 )})
 

@@ -720,7 +720,8 @@ def implicit_super_twisting_sigma(x1, x2, z, c, k, h):
     return w - c * x2, z_next
 
 
-def model_observer(xh, meas, u, h, cm, omega, l_p, F_c=0.0, v_c=0.01, F_ff=0.0, v_d=0.0):
+def model_observer(xh, meas, u, h, cm, omega, l_p, F_c=0.0, v_c=0.01, F_ff=0.0, v_d=0.0,
+                   v_ff=0.01):
     """One sample of the high-gain observer of model (3) driven by the known inputs.
 
     The estimate xh = (y^, v^, d^, p_P^, p_N^) is predicted over the last hold period with
@@ -765,6 +766,8 @@ def model_observer(xh, meas, u, h, cm, omega, l_p, F_c=0.0, v_c=0.01, F_ff=0.0, 
         Friction feedforward on the desired velocity [N] (0: none).
     v_d : float
         Desired velocity [m/s] (used only when F_ff > 0).
+    v_ff : float
+        Velocity scale of the feedforward [m/s].
 
     Returns
     -------
@@ -777,7 +780,7 @@ def model_observer(xh, meas, u, h, cm, omega, l_p, F_c=0.0, v_c=0.01, F_ff=0.0, 
     vm = cm.valve
     a = (cm.S_P * p_P - cm.S_N * p_N - cm.b * v - cm.F_ext) / cm.M + d
     if F_c > 0.0 or F_ff > 0.0:
-        a -= observer_friction(v, v_d, F_c, F_ff, v_c) / cm.M
+        a -= observer_friction(v, v_d, F_c, F_ff, v_c, v_ff) / cm.M
     dp_P = cm.krT / V_P * (vm.phi_of(p_P) + vm.psi(p_P, u_P > 0.0) * u_P) \
         - cm.k * cm.S_P * p_P * v / V_P
     dp_N = cm.krT / V_N * (vm.phi_of(p_N) + vm.psi(p_N, u_N > 0.0) * u_N) \
@@ -790,20 +793,27 @@ def model_observer(xh, meas, u, h, cm, omega, l_p, F_c=0.0, v_c=0.01, F_ff=0.0, 
             p_P + kp * (meas[2] - p_P), p_N + kp * (meas[3] - p_N)]
 
 
-def observer_friction(v, v_d, F_c, F_ff, v_c):
+def observer_friction(v, v_d, F_c, F_ff, v_c, v_ff=0.01):
     """Coulomb friction of the observer's prediction [N].
 
-        F_f = F_c tanh(v^ / v_c) + F_ff tanh(v_d / v_c)                                  (O3)
+        F_f = F_ff tanh(v_d / v_ff)   while the reference moves (v_d != 0), if F_ff > 0
+        F_f = F_c tanh(v^ / v_c)      otherwise                                          (O3)
 
-    The first term follows the estimated velocity v^ [m/s]: exact in sliding, but at rest,
-    where the friction is static, its sign flips with the noise on v^ (a stiction plant then
-    hunts). The second, a feedforward on the desired velocity v_d [m/s], vanishes at rest.
-    F_c, F_ff [N]; v_c [m/s].
+    The feedforward on the desired velocity v_d [m/s] gives the friction its sign as soon as
+    the reference starts, before the plant breaks away (with a small v_ff the friction is
+    compensated from the first sample of a move), and vanishes at rest. The term on the
+    estimated velocity v^ [m/s] holds at rest (and in motion when F_ff = 0): exact for a
+    Coulomb friction without stiction, but against a plant with stiction its sign follows
+    the oscillation of v^ and the loop hunts. F_c, F_ff [N]; v_c, v_ff [m/s].
 
-    >>> observer_friction(0.0, 0.0, 30.0, 50.0, 0.01)
-    0.0
+    >>> observer_friction(0.2, 0.0, 30.0, 50.0, 0.01)  # at rest: on the estimate
+    30.0
+    >>> round(observer_friction(-0.2, 0.1, 30.0, 50.0, 0.01), 6)  # moving: the feedforward
+    50.0
     """
-    return F_c * math.tanh(v / v_c) + F_ff * math.tanh(v_d / v_c)
+    if F_ff > 0.0 and v_d != 0.0:
+        return F_ff * math.tanh(v_d / v_ff)
+    return F_c * math.tanh(v / v_c)
 
 
 class SlidingModeController:
@@ -1097,11 +1107,11 @@ class SlidingModeController:
         else:
             self.x_obs = model_observer(self.x_obs, meas, self.outputs[:2], h, cm,
                                         g.obs_omega, g.obs_lp, g.obs_F_c, g.obs_v_c,
-                                        g.obs_F_ff, v_d)
+                                        g.obs_F_ff, v_d, g.obs_v_ff)
         y, v, d, p_P, p_N = self.x_obs
         a = (cm.S_P * p_P - cm.S_N * p_N - cm.b * v - cm.F_ext) / cm.M + d
         if g.obs_F_c > 0.0 or g.obs_F_ff > 0.0:
-            a -= observer_friction(v, v_d, g.obs_F_c, g.obs_F_ff, g.obs_v_c) / cm.M
+            a -= observer_friction(v, v_d, g.obs_F_c, g.obs_F_ff, g.obs_v_c, g.obs_v_ff) / cm.M
         return y, v, p_P, p_N, a
 
     def _continuous_position(self, s1, s1_dot, h, implicit):

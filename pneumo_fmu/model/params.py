@@ -400,9 +400,12 @@ class ControllerGains(_Validated):
     obs_v_c : float
         Velocity scale of that friction's regularisation F_c tanh(v / v_c) [m/s].
     obs_F_ff : float
-        Coulomb friction feedforward in the observer's prediction [N]:
-        obs_F_ff tanh(v_d / obs_v_c) on the desired velocity v_d, so that it vanishes at
-        rest, where the friction is static and its sign unknown (0: none).
+        Coulomb friction feedforward in the observer's prediction [N]: while the reference
+        moves, obs_F_ff tanh(v_d / obs_v_ff) on the desired velocity v_d replaces the term on
+        the estimated velocity; it vanishes at rest, where a friction with stiction is static
+        and its sign unknown (0: none, the term on the estimate throughout).
+    obs_v_ff : float
+        Velocity scale of that feedforward [m/s].
     """
 
     lambda_: float = 20.0
@@ -424,6 +427,7 @@ class ControllerGains(_Validated):
     obs_F_c: float = 0.0
     obs_v_c: float = 0.01
     obs_F_ff: float = 0.0
+    obs_v_ff: float = 0.01
 
     def __post_init__(self):
         for name in ("lambda_", "lambda_m", "lambda_M", "alpha", "k"):
@@ -442,6 +446,7 @@ class ControllerGains(_Validated):
         check_range("obs_F_c", self.obs_F_c, 0.0, low_open=False)
         check_range("obs_v_c", self.obs_v_c, 0.0)
         check_range("obs_F_ff", self.obs_F_ff, 0.0, low_open=False)
+        check_range("obs_v_ff", self.obs_v_ff, 0.0)
         if self.diff_order != int(self.diff_order):
             raise ValueError(f"parameter diff_order = {self.diff_order!r} is not an integer in "
                              "[1, 5]")
