@@ -1,22 +1,26 @@
-"""Stiction hunting of the continuous law on the bench plant, and the friction feedforward.
+"""Stiction hunting of the continuous law on the bench plant, and the friction feedforward that
+stops it.
 
     python benchmarks/bench_hunting.py [OUT.png]
 
 Runs the 8 s tracking scenario on the bench plant (reference engine) with the paper's
-twisting, the preset ``continuous`` (its observer's friction follows the estimated velocity,
-obs_F_c) and the preset ``continuous-stiction`` (the friction a feedforward on the desired
-velocity, obs_F_ff); prints each run's metrics and the peak-to-peak position error over
-the second half of each dwell, and draws the position error and the velocity over the high
-dwell (default docs/figures/bench_hunting.png).
+twisting, ``continuous`` with the observer's friction on the estimated velocity
+(:data:`ON_ESTIMATE`, its gains before the feedforward) and the preset ``continuous`` (the
+friction a feedforward on the desired velocity, none at rest); prints each run's metrics
+and the peak-to-peak position error over the second half of each dwell, and draws the
+position error and the velocity over the high dwell (default docs/figures/bench_hunting.png).
 """
 
 from __future__ import annotations
 
 import sys
 
-RUNS = (("paper's twisting", "paper"),
-        ("continuous (observer friction on v^)", "continuous"),
-        ("continuous-stiction (feedforward on v_d)", "continuous-stiction"))
+#: ``continuous`` with the observer's friction on its velocity estimate (its earlier gains).
+ON_ESTIMATE = {"obs_F_c": 30.0, "obs_F_ff": 0.0, "L_y": 300.0}
+
+RUNS = (("paper's twisting", "paper", {}),
+        ("continuous, friction on the estimate v^", "continuous", ON_ESTIMATE),
+        ("continuous (feedforward on v_d)", "continuous", {}))
 
 
 def peak_to_peak(data, dwells):
@@ -36,8 +40,8 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     out = argv[0] if argv else "docs/figures/bench_hunting.png"
     results = []
-    for label, preset in RUNS:
-        r = simulate_reference(preset_config(preset, plant="bench"))
+    for label, preset, gains in RUNS:
+        r = simulate_reference(preset_config(preset, plant="bench", gains=gains))
         m = r.metrics
         dwells = r.config.trajectory_params().dwell_intervals(r.config.duration)
         print(f"{label:42s} max e_y {m['max_pos_error_mm']:.3f} mm  steady "

@@ -73,7 +73,8 @@ def test_compare_on_the_bench_plant_runs_every_scenario_but_the_load_step(tmp_pa
     assert args.func(args) == 0
     out = capsys.readouterr().out
     assert "plant bench, scenarios tracking, convergence\n" in out
-    assert out.count("continuous-stiction") == 2 * 2  # label and run-with, two scenarios
+    assert out.count("--preset continuous ") == 2 * sum(
+        1 for _, preset, _ in CONFIGURATIONS if preset == "continuous")  # two scenarios
     with open(tmp_path / "compare.csv") as fh:
         table = list(csv.DictReader(fh))
     assert {r["scenario"] for r in table} == {"tracking", "convergence"}

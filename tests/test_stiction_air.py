@@ -1,5 +1,5 @@
-"""The friction feedforward of the observer and the preset continuous-stiction on the bench
-plant, and the air floor of a leaking three-way valve (issue: continuous valve commands and
+"""The friction feedforward of the observer and the preset continuous on the bench plant,
+and the air floor of a leaking three-way valve (issue: continuous valve commands and
 the air the second degree of freedom can save, second part)."""
 
 from pathlib import Path
@@ -16,6 +16,8 @@ from pneumo_fmu.model.reference import TrajectoryParameters
 from pneumo_fmu.model.valve import iso6358_flow, iso6358_flow_array
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+#: The preset continuous's gains before the feedforward: the observer's friction on its estimate.
+ON_ESTIMATE = {"obs_F_c": 30.0, "obs_F_ff": 0.0, "L_y": 300.0}
 
 
 def test_friction_feedforward_follows_the_desired_velocity_only():
@@ -30,16 +32,15 @@ def test_friction_feedforward_follows_the_desired_velocity_only():
 
 
 def test_the_friction_sign_from_the_reference_removes_the_start_of_motion_error():
-    """The preset continuous against the same gains with the friction on the estimate only."""
+    """The preset continuous against its gains with the friction on the estimate instead."""
     ff = simulate_reference(preset_config("continuous")).metrics
-    est = simulate_reference(preset_config("continuous", gains={"obs_F_ff": 0.0})).metrics
+    est = simulate_reference(preset_config("continuous", gains=ON_ESTIMATE)).metrics
     assert ff["max_pos_error_mm"] < 0.5 * est["max_pos_error_mm"]
     assert ff["steady_pos_error_mm"] < est["steady_pos_error_mm"]
 
 
 def test_feedforward_changes_the_observers_prediction_in_motion_only():
-    ctrl = SlidingModeController("super-twisting", observer="high-gain")
-    cm = ctrl.model
+    cm = SlidingModeController("super-twisting", observer="high-gain").model
     xh, meas, u = [0.0, 0.05, 0.0, 3e5, 3.3e5], (0.0, 0.05, 3e5, 3.3e5), (1.0, -1.0)
     base = model_observer(xh, meas, u, 1e-3, cm, 80.0, 100.0)
     rest = model_observer(xh, meas, u, 1e-3, cm, 80.0, 100.0, F_ff=50.0, v_d=0.0)
@@ -55,17 +56,19 @@ def test_bad_feedforward_is_refused_with_its_range():
         ControllerGains(obs_v_ff=0.0)
 
 
-def test_continuous_hunts_on_the_bench_and_the_stiction_preset_does_not():
-    """Bench plant, 8 s: the limit cycle of continuous, and the fix against paper's twisting."""
+def test_the_friction_on_the_estimate_hunts_on_the_bench_and_the_feedforward_does_not():
+    """Bench plant, 8 s: the limit cycle, and the preset against the paper's twisting."""
     paper = simulate_reference(preset_config("paper", plant="bench")).metrics
-    cont = simulate_reference(preset_config("continuous", plant="bench")).metrics
-    fix = simulate_reference(preset_config("continuous-stiction", plant="bench")).metrics
-    assert cont["steady_pos_error_mm"] > paper["steady_pos_error_mm"]  # it hunts
+    hunt = simulate_reference(preset_config("continuous", plant="bench", gains=ON_ESTIMATE))
+    fix = simulate_reference(preset_config("continuous", plant="bench")).metrics
+    assert hunt.metrics["steady_pos_error_mm"] > 2 * paper["steady_pos_error_mm"]
+    t, e = hunt.data["time"], hunt.data["y"] - hunt.data["y_d"]
+    assert np.ptp(e[(t > 4.0) & (t < 5.25)]) > 1e-3  # a limit cycle of 1 mm and more
     assert fix["max_pos_error_mm"] <= paper["max_pos_error_mm"]
     assert fix["steady_pos_error_mm"] <= paper["steady_pos_error_mm"]
     for key in ("tv_uP_V_per_s", "tv_uN_V_per_s"):
         assert fix[key] <= paper[key] / 10.0, key
-    assert PRESETS["continuous-stiction"].gains["obs_F_c"] == 0.0
+    assert PRESETS["continuous"].gains["obs_F_c"] == 0.0
 
 
 def test_array_flow_is_the_iso6358_flow():
@@ -109,11 +112,8 @@ def test_the_continuous_uncertainty_example_draws_the_same_benches():
     base = load_spec(EXAMPLES / "bench-uncertainty.toml")
     assert spec.random == base.random and spec.samples == base.samples
     cases = expand_cases(spec).cases
-    assert len(cases) == 400
-    assert {c.inputs["preset"] for c in cases} == {"continuous", "continuous-stiction"}
-    for preset in ("continuous", "continuous-stiction"):  # a small case of the sweep: one draw
-        case = next(c for c in cases if c.inputs["preset"] == preset)
-        config, _ = case_config(case.inputs)
-        assert config.plant == "bench" and config.gains == PRESETS[preset].controller_gains()
-        metrics = simulate_reference(config).metrics
-        assert np.isfinite(metrics["max_pos_error_mm"]) and metrics["max_pos_error_mm"] > 0
+    assert len(cases) == 200 and {c.inputs["preset"] for c in cases} == {"continuous"}
+    config, _ = case_config(cases[0].inputs)  # a small case of the sweep: its first draw
+    assert config.plant == "bench" and config.gains == PRESETS["continuous"].controller_gains()
+    metrics = simulate_reference(config).metrics
+    assert np.isfinite(metrics["max_pos_error_mm"]) and metrics["max_pos_error_mm"] > 0

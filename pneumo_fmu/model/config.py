@@ -358,8 +358,8 @@ def _preset(name, description, options=None, gains=None):
 #: ``low-chattering`` is twisting with lower switching gains (the switching covers only the
 #: residual left by the nominal equivalent control and Levant's estimate of the unmodelled
 #: acceleration), the super-twisting pressure law, equivalent control and Levant's
-#: differentiator with the nominal model as its known part. ``continuous`` and
-#: ``continuous-stiction`` are the continuous laws of docs/controller.md.
+#: differentiator with the nominal model as its known part. ``continuous`` is the continuous
+#: position law of docs/controller.md.
 PRESETS = MappingProxyType({p.name: p for p in (
     _preset("paper", "the paper: twisting (34) or prescribed law (35)-(36), SMC (33)"),
     _preset(
@@ -372,22 +372,13 @@ PRESETS = MappingProxyType({p.name: p for p in (
     ),
     _preset(
         "continuous",
-        "super-twisting on s1' + c s1 (lambda 60, c 60, L_y 300) + super-twisting pressure law, "
-        "equivalent control, high-gain observer on model (3) with a nominal 30 N Coulomb "
-        "friction, its sign from the desired velocity while the reference moves (80 rad/s)",
-        {"law": "super-twisting", "pressure_law": "super-twisting", "equivalent_control": True,
-         "observer": "high-gain"},
-        {"lambda_": 60.0, "c_sigma": 60.0, "L_y": 300.0, "obs_omega": 80.0, "obs_F_c": 30.0,
-         "obs_v_c": 0.01, "obs_F_ff": 30.0, "obs_v_ff": 3e-3},
-    ),
-    _preset(
-        "continuous-stiction",
-        "continuous for a plant with stiction: the observer's friction a 50 N feedforward on "
-        "the desired velocity (scale 10 mm/s), none at rest, L_y 100",
+        "super-twisting on s1' + c s1 (lambda 60, c 60, L_y 100) + super-twisting pressure law, "
+        "equivalent control, high-gain observer on model (3) (80 rad/s) with a 30 N Coulomb "
+        "friction feedforward on the desired velocity (3 mm/s), none at rest",
         {"law": "super-twisting", "pressure_law": "super-twisting", "equivalent_control": True,
          "observer": "high-gain"},
         {"lambda_": 60.0, "c_sigma": 60.0, "L_y": 100.0, "obs_omega": 80.0, "obs_F_c": 0.0,
-         "obs_F_ff": 50.0, "obs_v_c": 0.01, "obs_v_ff": 0.01},
+         "obs_v_c": 0.01, "obs_F_ff": 30.0, "obs_v_ff": 3e-3},
     ),
 )})
 

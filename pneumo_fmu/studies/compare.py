@@ -49,7 +49,6 @@ CONFIGURATIONS = (
      {"observer": "none", "differentiator": "levant", "accel": "model"}),
     ("paper, min-air pressure", "paper", {"pressure_reference": "min-air"}),
     ("continuous, min-air pressure", "continuous", {"pressure_reference": "min-air"}),
-    ("continuous-stiction (friction feedforward)", "continuous-stiction", {}),
 )
 
 
