@@ -15,6 +15,7 @@ from pneumo_fmu.model.config import preset_config
                     "stop_time": 3.0}),
     ("paper", {"law": "discontinuous-integral", "plant": "ideal", "stop_time": 3.0}),
     ("continuous", {"plant": "bench", "stop_time": 3.0}),
+    ("continuous", {"plant": "bench", "stop_time": 3.0, "gains": {"obs_reset": 1.0}}),
 ])
 def test_fmu_engine_reproduces_the_reference_engine(fmu_dir, preset, options):
     config = preset_config(preset, **options)

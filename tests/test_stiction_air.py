@@ -117,3 +117,45 @@ def test_the_continuous_uncertainty_example_draws_the_same_benches():
     assert config.plant == "bench" and config.gains == PRESETS["continuous"].controller_gains()
     metrics = simulate_reference(config).metrics
     assert np.isfinite(metrics["max_pos_error_mm"]) and metrics["max_pos_error_mm"] > 0
+
+
+def test_the_observers_restart_at_each_start_of_motion_and_its_state():
+    with pytest.raises(ValueError, match="obs_reset"):
+        ControllerGains(obs_reset=0.5)
+    gains = PRESETS["continuous"].controller_gains(obs_reset=1.0)
+    ctrl = SlidingModeController("super-twisting", gains, Ts=1e-3, observer="high-gain")
+    meas, rest, moving = (0.0, 0.0, 4e5, 4e5), (0.0,) * 6, (0.0, 0.01, 0.0, 0.0, 4e5, 0.0)
+    for _ in range(200):  # at rest with the pressures off the model's balance: d^ moves
+        ctrl.step(meas, rest)
+    assert ctrl.x_obs[2] != 0.0 and ctrl.get_state()["v_d_prev"] == 0.0
+    state = ctrl.get_state()
+    ctrl.step(meas, moving)  # the first sample of a move: d^ restarts from 0
+    restarted = ctrl.x_obs[2]
+    assert abs(restarted) < 0.1 * abs(state["x_obs"][2])
+    assert ctrl.get_state()["v_d_prev"] == 0.01
+    ctrl.set_state(state)
+    assert ctrl.get_state() == state
+    gains0 = PRESETS["continuous"].controller_gains()
+    off = SlidingModeController("super-twisting", gains0, Ts=1e-3, observer="high-gain")
+    off.set_state(state)
+    off.step(meas, moving)  # without the option d^ goes on from its value at rest
+    assert abs(off.x_obs[2] - state["x_obs"][2]) < 0.1 * abs(state["x_obs"][2] - restarted)
+
+
+@pytest.mark.parametrize("draw", [51, 191])
+def test_the_observers_restart_brings_failing_uncertain_benches_within_3_mm(draw):
+    """Two draws of the bench-uncertainty sweep that the preset continuous fails at the start
+    of the retraction (stiction held by d^ at rest, reversed by the move) and that the
+    restart and the 35 N feedforward of examples/bench-uncertainty-continuous-reset.toml
+    bring within the paper's 3 mm."""
+    from pneumo_fmu.studies.sweep_spec import case_config, expand_cases, load_spec
+
+    base = load_spec(EXAMPLES / "bench-uncertainty-continuous.toml")
+    reset = load_spec(EXAMPLES / "bench-uncertainty-continuous-reset.toml")
+    assert reset.random == base.random and reset.samples == base.samples
+    runs = []
+    for spec in (base, reset):
+        config, _ = case_config(expand_cases(spec).cases[draw].inputs)
+        runs.append(simulate_reference(config).metrics["max_pos_error_mm"])
+    assert config.gains == PRESETS["continuous"].controller_gains(obs_reset=1.0, obs_F_ff=35.0)
+    assert runs[0] > 3.3 and runs[1] < 2.2

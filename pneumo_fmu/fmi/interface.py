@@ -318,6 +318,8 @@ _NEW_GAIN_ROWS = (
      "F_ff tanh(v_d / v_ff) on the desired velocity while the reference moves, instead of "
      "the term on the estimate (0: none)"),
     ("obs_v_ff", "obs_v_ff", "m/s", "Velocity scale of the observer's friction feedforward"),
+    ("obs_reset", "obs_reset", "1", "1 = the observer's unmodelled acceleration restarts from 0 "
+     "at each start of motion of the reference, 0 = never"),
 )
 
 CONTROLLER_VARIABLES = (

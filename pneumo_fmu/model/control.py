@@ -935,6 +935,8 @@ class SlidingModeController:
         self._eta_next = 0.0
         #: estimate (y, v, d, p_P, p_N) of the model observer (None before the first sample)
         self.x_obs = None
+        #: desired velocity of the previous sample [m/s] (the observer's start of motion)
+        self.v_d_prev = 0.0
 
     def get_state(self):
         """Internal state as JSON-serialisable plain data."""
@@ -947,6 +949,7 @@ class SlidingModeController:
             "z_diff": [float(v) for v in self.z_diff],
             "eta": float(self.eta),
             "x_obs": None if self.x_obs is None else [float(v) for v in self.x_obs],
+            "v_d_prev": float(self.v_d_prev),
         }
 
     def set_state(self, state):
@@ -960,6 +963,7 @@ class SlidingModeController:
         eta = float(state.get("eta", 0.0))
         x_obs = state.get("x_obs")
         x_obs = None if x_obs is None else [float(v) for v in x_obs]
+        v_d_prev = float(state.get("v_d_prev", 0.0))
         if len(outputs) != 6 or len(z_diff) != int(self.gains.diff_order) + 1:
             raise ValueError("controller state: wrong number of outputs or differentiator "
                              "estimates")
@@ -967,6 +971,7 @@ class SlidingModeController:
             raise ValueError("controller state: wrong number of observer states")
         self.v_prev, self.a_est, self.started, self.outputs = v_prev, a_est, started, outputs
         self.z_st, self.z_diff, self.eta, self.x_obs = z_st, z_diff, eta, x_obs
+        self.v_d_prev = v_d_prev
 
     def set_gains(self, gains):
         """Use other gains from the next sample on (tunable gains); the state is kept.
@@ -1105,9 +1110,13 @@ class SlidingModeController:
         if self.x_obs is None:
             self.x_obs = [meas[0], 0.0, 0.0, meas[2], meas[3]]
         else:
+            if g.obs_reset and self.v_d_prev == 0.0 and v_d != 0.0:
+                # start of motion: the stiction that d^ held at rest reverses with the motion
+                self.x_obs[2] = 0.0
             self.x_obs = model_observer(self.x_obs, meas, self.outputs[:2], h, cm,
                                         g.obs_omega, g.obs_lp, g.obs_F_c, g.obs_v_c,
                                         g.obs_F_ff, v_d, g.obs_v_ff)
+        self.v_d_prev = v_d
         y, v, d, p_P, p_N = self.x_obs
         a = (cm.S_P * p_P - cm.S_N * p_N - cm.b * v - cm.F_ext) / cm.M + d
         if g.obs_F_c > 0.0 or g.obs_F_ff > 0.0:

@@ -406,6 +406,10 @@ class ControllerGains(_Validated):
         and its sign unknown (0: none, the term on the estimate throughout).
     obs_v_ff : float
         Velocity scale of that feedforward [m/s].
+    obs_reset : float
+        1: the observer's estimate d^ of the unmodelled acceleration restarts from 0 at each
+        start of motion (the first sample where the desired velocity leaves 0), where a
+        friction with stiction, which d^ held at rest, reverses; 0: never (default) [-].
     """
 
     lambda_: float = 20.0
@@ -428,6 +432,7 @@ class ControllerGains(_Validated):
     obs_v_c: float = 0.01
     obs_F_ff: float = 0.0
     obs_v_ff: float = 0.01
+    obs_reset: float = 0.0
 
     def __post_init__(self):
         for name in ("lambda_", "lambda_m", "lambda_M", "alpha", "k"):
@@ -447,6 +452,8 @@ class ControllerGains(_Validated):
         check_range("obs_v_c", self.obs_v_c, 0.0)
         check_range("obs_F_ff", self.obs_F_ff, 0.0, low_open=False)
         check_range("obs_v_ff", self.obs_v_ff, 0.0)
+        if self.obs_reset not in (0.0, 1.0):
+            raise ValueError(f"parameter obs_reset = {self.obs_reset!r} is not 0 or 1")
         if self.diff_order != int(self.diff_order):
             raise ValueError(f"parameter diff_order = {self.diff_order!r} is not an integer in "
                              "[1, 5]")
