@@ -319,6 +319,12 @@ _NEW_GAIN_ROWS = (
      "(0: model (3) alone)"),
     ("obs_v_c", "obs_v_c", "m/s", "Velocity scale of the observer's friction "
      "F_c tanh(v / v_c)"),
+    ("obs_F_ff", "obs_F_ff", "N", "Coulomb friction feedforward of the observer's prediction: "
+     "F_ff tanh(v_d / v_ff) on the desired velocity while the reference moves, instead of "
+     "the term on the estimate (0: none)"),
+    ("obs_v_ff", "obs_v_ff", "m/s", "Velocity scale of the observer's friction feedforward"),
+    ("obs_reset", "obs_reset", "1", "1 = the observer's unmodelled acceleration restarts from 0 "
+     "at each start of motion of the reference, 0 = never"),
 )
 
 CONTROLLER_VARIABLES = (

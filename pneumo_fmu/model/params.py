@@ -399,6 +399,17 @@ class ControllerGains(_Validated):
         Nominal Coulomb friction in the observer's prediction [N] (0: model (3) alone).
     obs_v_c : float
         Velocity scale of that friction's regularisation F_c tanh(v / v_c) [m/s].
+    obs_F_ff : float
+        Coulomb friction feedforward in the observer's prediction [N]: while the reference
+        moves, obs_F_ff tanh(v_d / obs_v_ff) on the desired velocity v_d replaces the term on
+        the estimated velocity; it vanishes at rest, where a friction with stiction is static
+        and its sign unknown (0: none, the term on the estimate throughout).
+    obs_v_ff : float
+        Velocity scale of that feedforward [m/s].
+    obs_reset : float
+        1: the observer's estimate d^ of the unmodelled acceleration restarts from 0 at each
+        start of motion (the first sample where the desired velocity leaves 0), where a
+        friction with stiction, which d^ held at rest, reverses; 0: never (default) [-].
     """
 
     lambda_: float = 20.0
@@ -419,6 +430,9 @@ class ControllerGains(_Validated):
     obs_lp: float = 100.0
     obs_F_c: float = 0.0
     obs_v_c: float = 0.01
+    obs_F_ff: float = 0.0
+    obs_v_ff: float = 0.01
+    obs_reset: float = 0.0
 
     def __post_init__(self):
         for name in ("lambda_", "lambda_m", "lambda_M", "alpha", "k"):
@@ -436,6 +450,10 @@ class ControllerGains(_Validated):
         check_range("obs_lp", self.obs_lp, 0.0)
         check_range("obs_F_c", self.obs_F_c, 0.0, low_open=False)
         check_range("obs_v_c", self.obs_v_c, 0.0)
+        check_range("obs_F_ff", self.obs_F_ff, 0.0, low_open=False)
+        check_range("obs_v_ff", self.obs_v_ff, 0.0)
+        if self.obs_reset not in (0.0, 1.0):
+            raise ValueError(f"parameter obs_reset = {self.obs_reset!r} is not 0 or 1")
         if self.diff_order != int(self.diff_order):
             raise ValueError(f"parameter diff_order = {self.diff_order!r} is not an integer in "
                              "[1, 5]")
