@@ -7,6 +7,8 @@
 - ``pneumo_fmu.model._controlc``, the compiled twin of the controller step for the paper's
   options, bundled into the controller FMU (for this Python version: elsewhere the FMU runs
   the Python step, with the same results);
+- ``pneumo_fmu.fmi._slavec``, the compiled do_step, get_real and set_real of the slaves
+  (``pneumo_fmu.fmi.slave.TableSlave``), on the stable ABI too, bundled into every FMU;
 - ``pneumo_fmu.engines._cosim``, the master's compiled co-simulation loop (host side only).
 
 All are stripped, without debug information and without any path of the build machine
@@ -58,6 +60,7 @@ setup(
         _extension("pneumo_fmu.model._benchc", "pneumo_fmu/model/_benchc.c", limited_api=True,
                    depends=[ISO6358_H]),
         _extension("pneumo_fmu.model._controlc", "pneumo_fmu/model/_controlc.c"),
+        _extension("pneumo_fmu.fmi._slavec", "pneumo_fmu/fmi/_slavec.c", limited_api=True),
         _extension("pneumo_fmu.engines._cosim", "pneumo_fmu/engines/_cosim.c"),
     ],
     cmdclass={"build_ext": ReproducibleBuildExt},

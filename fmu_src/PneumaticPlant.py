@@ -19,6 +19,10 @@ class PneumaticPlant(TableSlave):
         "Thomasset, model 1), ISO 6358 or affine valve flow, end stops, sensing chain"
     )
     VARIABLES = PLANT_VARIABLES
+    #: what update_outputs sets, in its order, for the compiled step (tests compare the two):
+    #: the states y, v, p_P, p_N, m_air (``x[:5]``), the acceleration, the measured signals
+    OUTPUTS = ("y", "v", "p_P", "p_N", "m_air", "a", "y_meas", "v_meas", "p_P_meas", "p_N_meas")
+    FAST_STEP = ("plant", (("u_P", "u_N"),), OUTPUTS, None)
 
     def build(self, params):
         return build_plant(params)

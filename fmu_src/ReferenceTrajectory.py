@@ -12,6 +12,9 @@ class ReferenceTrajectory(TableSlave):
     author = "pneumo-fmu developers"
     description = "Reference trajectories of the paper's scenarios (tracking, convergence)"
     VARIABLES = TRAJECTORY_VARIABLES
+    #: what update_outputs sets, for the compiled step (tests compare the two)
+    OUTPUTS = ("y_d", "v_d", "a_d", "j_d", "p_Pd", "dp_Pd")
+    FAST_STEP = ("trajectory", (), OUTPUTS, reference)
 
     def build(self, params):
         return build_trajectory(params)

@@ -26,6 +26,11 @@ class SlidingModeController(TableSlave):
         "position law, explicit or implicit sampling"
     )
     VARIABLES = CONTROLLER_VARIABLES
+    #: what step passes to the library and update_outputs sets, for the compiled step (tests
+    #: compare the two): the measurements, then the references; the outputs
+    INPUTS = (("y", "v", "p_P", "p_N"), ("y_d", "v_d", "a_d", "j_d", "p_Pd", "dp_Pd"))
+    OUTPUTS = ("u_P", "u_N", "s1", "s1_dot", "s2", "a_est")
+    FAST_STEP = ("controller", INPUTS, OUTPUTS, None)
 
     def build(self, params):
         return build_controller(params, DEFAULT_EXPERIMENTS["SlidingModeController"]["stepSize"])

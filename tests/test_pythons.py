@@ -46,6 +46,9 @@ out["plant_rows"] = int(p.size)
 # the bundled copies of the plant module pythonfmu loaded in this interpreter
 plants = [m for name, m in sys.modules.items() if name.endswith(".model.plant")]
 out["compiled"] = [getattr(m, "_plantc", None) is not None for m in plants]
+# and of the slave runtime, with its compiled hot path
+slaves = [m for name, m in sys.modules.items() if name.endswith(".fmi.slave")]
+out["slave_core"] = [getattr(m, "_slavec", None) is not None for m in slaves]
 out["numpy"] = __import__("numpy").__version__
 print(json.dumps(out))
 '''
@@ -111,6 +114,7 @@ def test_the_fmus_run_with_the_compiled_core_under_python(minor, fmu_dir, gauss_
     assert got["plant_rows"] == 201
     # the closed-loop FMU and the plant FMU both loaded the stable-ABI core
     assert got["compiled"] and all(got["compiled"]), got["compiled"]
+    assert len(got["slave_core"]) == 2 and all(got["slave_core"]), got["slave_core"]
     for name, (_, var) in SERVO_SOURCES:
         value = np.asarray(got["servo"][name])
         if got["numpy"] == np.__version__:  # same numpy: the same doubles, bit for bit

@@ -41,6 +41,11 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variabil
 
 from .pythonfmu_exit import register_in_python_host
 
+try:  # the compiled do_step, get_real and set_real (optional: the methods below otherwise)
+    from . import _slavec
+except ImportError:  # pragma: no cover - built without a C compiler
+    _slavec = None
+
 __all__ = ["TableSlave", "attribute_name", "Fmi2Status", "MODES", "TIME_TOLERANCE"]
 
 _TYPES = {"Real": (Real, float), "Integer": (Integer, int)}
@@ -96,6 +101,14 @@ class TableSlave(Fmi2Slave):
     """
 
     VARIABLES = ()
+    #: How the compiled hot path (``_slavec``) takes a step, or None (the Python
+    #: :meth:`do_step` only): ``(kind, input groups, outputs, function)``, kind ``"plant"``
+    #: (``core.step(u_P, u_N, h)``, then ``core.x[:5]``, ``core.acceleration`` and
+    #: ``core.measured``), ``"controller"`` (``core.step(group 1, group 2, h)``, then
+    #: ``core.outputs``) or ``"trajectory"`` (``function(t + h, core)``); the outputs are the
+    #: attributes set, in that order. It must do what :meth:`step` and
+    #: :meth:`update_outputs` do (tests compare the two).
+    FAST_STEP = None
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -145,6 +158,30 @@ class TableSlave(Fmi2Slave):
         self._failure = None
         self._t_next = None
         self._set_mode(_INST)
+        self._fast = self._bind_fast()
+
+    def _bind_fast(self):
+        """Bind the compiled hot path in the instance dict, where pythonfmu's wrapper finds it
+        (``PyObject_CallMethod`` looks there before the class); return it, or None without
+        a compiled module."""
+        if _slavec is None:
+            return None
+        kind, inputs, outputs, function = self.FAST_STEP or ("none", (), (), None)
+        if self.FAST_STEP is not None and sorted(outputs) != sorted(self._output_attrs):
+            raise ValueError(f"{type(self).__name__}.FAST_STEP: its outputs {outputs} are not "
+                             f"the FMU's outputs {self._output_attrs}")
+        kinds = {"none": 0, "plant": _slavec.PLANT, "controller": _slavec.CONTROLLER,
+                 "trajectory": _slavec.TRAJECTORY}
+        order = tuple(outputs.index(a) for a in self._output_attrs) if outputs else ()
+        fast = _slavec.Core(self, kinds[kind], tuple(tuple(g) for g in inputs), tuple(outputs),
+                            order, function, _STEP, TIME_TOLERANCE)
+        # only where the class keeps TableSlave's method: an override is the definition
+        cls = type(self)
+        for name in ("get_real", "set_real", "do_step"):
+            if getattr(cls, name) is getattr(TableSlave, name) and (
+                    name != "do_step" or self.FAST_STEP is not None):
+                setattr(self, name, getattr(fast, name))
+        return fast
 
     # -- registration ----------------------------------------------------------------------
     def _register(self, var):
@@ -404,13 +441,24 @@ class TableSlave(Fmi2Slave):
             self.step(current_time, step_size)
             self.update_outputs(current_time + step_size)
         except (ValueError, ArithmeticError) as exc:
-            self._restore_outputs()
-            return self._discard(f"at t = {current_time!r} s: {exc}")
-        except KeyboardInterrupt:  # the host's Ctrl-C landed in this callback: tell it so
-            self._failure = "the previous step was interrupted (KeyboardInterrupt)"
-            return self._discard(f"KeyboardInterrupt at t = {current_time!r} s: step "
-                                 "interrupted")
-        values = self._output_values(self)
+            return self._step_failed(current_time, exc)
+        except KeyboardInterrupt:
+            return self._step_interrupted(current_time)
+        return self._finish_step(current_time, step_size, self._output_values(self))
+
+    def _step_failed(self, current_time, exc):
+        """fmi2Discard for a step the library refused with ``exc``, the outputs put back."""
+        self._restore_outputs()
+        return self._discard(f"at t = {current_time!r} s: {exc}")
+
+    def _step_interrupted(self, current_time):
+        """fmi2Discard for a step interrupted by the host's Ctrl-C (landed in this callback)."""
+        self._failure = "the previous step was interrupted (KeyboardInterrupt)"
+        return self._discard(f"KeyboardInterrupt at t = {current_time!r} s: step interrupted")
+
+    def _finish_step(self, current_time, step_size, values):
+        """Accept the step that gave the outputs ``values``, or refuse it if one is not
+        finite (the outputs put back)."""
         if not math.isfinite(sum(values)):
             for var, value in zip(self._outputs, values, strict=True):
                 if not math.isfinite(value):
