@@ -15,11 +15,14 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import hashlib
+import json
 import statistics
 import sys
 import tempfile
 import textwrap
 import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -62,9 +65,19 @@ COUNTS = {"ctrl": (10, 6), "plant": (2, 10), "traj": (0, 6)}
 def build_null_fmu(out_dir):
     from pythonfmu.builder import FmuBuilder
 
+    from pneumo_fmu.fmi.build import MANIFEST, normalize_zip
+
     script = Path(out_dir) / "NullSlave.py"
     script.write_text(NULL_SLAVE)
-    return Path(FmuBuilder.build_FMU(script, dest=out_dir))
+    fmu = Path(FmuBuilder.build_FMU(script, dest=out_dir))
+    # the bundle manifest the master checks before it loads an FMU (file hashes)
+    with zipfile.ZipFile(fmu) as z:
+        files = {item.filename: hashlib.sha256(z.read(item.filename)).hexdigest()
+                 for item in z.infolist() if not item.is_dir()
+                 and item.filename != "modelDescription.xml"}
+    normalize_zip(fmu, {MANIFEST: json.dumps({"slave_module": "NullSlave",
+                                              "files": files}).encode()})
+    return fmu
 
 
 def _loop(fmu, n_steps, native):
