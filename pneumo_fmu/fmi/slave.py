@@ -9,6 +9,9 @@ drives.
 Facts about pythonfmu 0.7.0 relied on here (checked against its sources):
 
 - value references follow registration order; a variable's getter and setter are closures;
+  the registered variables serve ``to_xml`` (the modelDescription) and pythonfmu's generic
+  get and set methods, which TableSlave overrides all, so they are registered for
+  ``to_xml`` only;
 - ``_get_fmu_state`` / ``_set_fmu_state`` make the FMU state; the C++ wrapper keeps the
   returned object and passes that same object to every restore, so the state is built fresh
   at each get and copied on restore;
@@ -32,8 +35,10 @@ the instance's state untouched so the master may fix the cause and go on.
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import operator
+import types
 from operator import attrgetter
 
 from pythonfmu import Fmi2Slave, Integer, Real
@@ -87,6 +92,38 @@ def _non_finite(data):
     return False
 
 
+@functools.cache
+def _class_tables(cls):
+    """What a slave class's variable table gives every instance, made once per class: start
+    values, the attributes of the inputs, outputs, Reals and Integers by value reference,
+    the tunable value references, and the attributes settable in each FMI state."""
+    variables = cls.VARIABLES
+    starts = {}
+    for var in variables:
+        pytype = _TYPES[var.type][1]
+        starts[attribute_name(var.name)] = pytype(var.start if var.start is not None
+                                                  else pytype())
+    inputs = tuple((v.name, attribute_name(v.name)) for v in variables if v.causality == "input")
+    outputs = tuple((v.name, attribute_name(v.name)) for v in variables
+                    if v.causality == "output")
+    output_attrs = tuple(a for _, a in outputs)
+    # the outputs as one tuple, read in C: the non-finite check costs ~0.3 us a step
+    output_values = operator.attrgetter(*output_attrs) if outputs else (lambda obj: ())
+    if len(outputs) == 1:
+        getter = output_values
+        output_values = lambda obj: (getter(obj),)  # noqa: E731
+    settable = {mode: tuple([attribute_name(v.name) if v.type == kind and _settable(v, mode)
+                             else None for v in variables] for kind in ("Real", "Integer"))
+                for mode in MODES}
+    return types.SimpleNamespace(
+        starts=starts, inputs=inputs, outputs=outputs, output_attrs=output_attrs,
+        output_values=output_values, settable=settable,
+        real_attrs=[attribute_name(v.name) if v.type == "Real" else None for v in variables],
+        int_attrs=[attribute_name(v.name) if v.type == "Integer" else None for v in variables],
+        tunable=frozenset(vr for vr, v in enumerate(variables)
+                          if v.causality == "parameter" and v.variability == "tunable"))
+
+
 class TableSlave(Fmi2Slave):
     """A pythonfmu slave whose variables come from one table of ``interface.Var``.
 
@@ -118,25 +155,14 @@ class TableSlave(Fmi2Slave):
         #: warnings already given once (e.g. an input saturated), part of the FMU state
         self.reported = set()
         self._check_inputs = False  # set when a non-finite value may have been set
-        self._inputs = tuple(
-            (v.name, attribute_name(v.name)) for v in self.VARIABLES if v.causality == "input"
-        )
-        self._outputs = tuple(
-            (v.name, attribute_name(v.name)) for v in self.VARIABLES if v.causality == "output"
-        )
-        self._output_attrs = tuple(a for _, a in self._outputs)
-        # the outputs as one tuple, read in C: the non-finite check costs ~0.3 us a step
-        self._output_values = (operator.attrgetter(*self._output_attrs) if self._outputs
-                               else (lambda obj: ()))
-        if len(self._outputs) == 1:
-            getter = self._output_values
-            self._output_values = lambda obj: (getter(obj),)
-        for var in self.VARIABLES:
-            self._register(var)
+        tables = _class_tables(type(self))
+        for attr, value in tables.starts.items():  # every variable at its start value
+            setattr(self, attr, value)
+        self._registered = False  # pythonfmu's variables, made for to_xml only
+        self._inputs, self._outputs = tables.inputs, tables.outputs
+        self._output_attrs, self._output_values = tables.output_attrs, tables.output_values
         # attribute of each Real / Integer, by value reference, for the fast get and set
-        self._real_attrs = [
-            attribute_name(v.name) if v.type == "Real" else None for v in self.VARIABLES
-        ]
+        self._real_attrs, self._int_attrs = tables.real_attrs, tables.int_attrs
         # the last whole list of value references asked for, with its compiled getter, and
         # the last one set, with its attribute names: a master asks for the same lists at
         # every step
@@ -144,13 +170,7 @@ class TableSlave(Fmi2Slave):
         self._getter = None
         self._set_attrs = ()
         self._set_retunes = False  # does the cached set_real list hold a tunable parameter
-        self._int_attrs = [
-            attribute_name(v.name) if v.type == "Integer" else None for v in self.VARIABLES
-        ]
-        self._tunable = frozenset(
-            vr for vr, v in enumerate(self.VARIABLES)
-            if v.causality == "parameter" and v.variability == "tunable"
-        )
+        self._tunable = tables.tunable
         self._retune_pending = False
         #: the outputs after the last good step or the initialisation (put back on a refusal)
         self._good_outputs = None
@@ -184,11 +204,19 @@ class TableSlave(Fmi2Slave):
         return fast
 
     # -- registration ----------------------------------------------------------------------
+    def to_xml(self, model_options=None):
+        """The modelDescription of pythonfmu, from the variables registered first."""
+        if not self._registered:
+            for var in self.VARIABLES:
+                self._register(var)
+            self._registered = True
+        return super().to_xml({} if model_options is None else model_options)
+
     def _register(self, var):
+        # pythonfmu needs its variables for the modelDescription only: the FMI calls go to
+        # the methods below, which read the attributes directly
         cls, pytype = _TYPES[var.type]
         attr = attribute_name(var.name)
-        start = var.start if var.start is not None else pytype()
-        setattr(self, attr, pytype(start))
         initial = var.effective_initial
         self.register_variable(
             cls(
@@ -210,14 +238,7 @@ class TableSlave(Fmi2Slave):
         self.mode = mode
         self._set_vrs = None  # what set_real may set changes with the state
         self._set_retunes = False
-        self._set_real_attrs = [
-            attribute_name(v.name) if v.type == "Real" and _settable(v, mode) else None
-            for v in self.VARIABLES
-        ]
-        self._set_int_attrs = [
-            attribute_name(v.name) if v.type == "Integer" and _settable(v, mode) else None
-            for v in self.VARIABLES
-        ]
+        self._set_real_attrs, self._set_int_attrs = _class_tables(type(self)).settable[mode]
 
     def _refuse(self, function, allowed):
         """The exception for ``function`` called in the wrong state (fmi2Fatal)."""
