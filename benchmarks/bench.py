@@ -5,7 +5,9 @@ which every variant runs once in turn (interleaved, so that a load on the machin
 alike): the reference engine; the FMU engine in Gauss-Seidel and in Jacobi coupling, each
 through the compiled loop (``pneumo_fmu.engines._cosim``) and through the ctypes fallback;
 the same reference and Gauss-Seidel runs with the controller's compiled twin switched off in
-both engines (the same library code in both, the Python controller); libcosim on the same
+both engines (the same library code in both, the Python controller); the Gauss-Seidel run
+with the slaves' Python methods (without their compiled ones, ``pneumo_fmu.fmi._slavec``);
+libcosim on the same
 FMUs (where libcosimpy is installed). Each variant's figure is the median wall time of the
 whole call as a user makes it (``co_simulate``: load, initialise, step, record), printed
 with the real-time factor, the ratio to the reference engine of the same library code, the
@@ -61,23 +63,27 @@ def _peak_of_one(fn):
         tracemalloc.stop()
 
 
-class _ControllerTwin:
-    """Switch the controller's compiled twin on or off in every copy of the library loaded
-    in this process (the host's and the one bundled in the controller FMU); a controller
-    made afterwards (each run makes its own) follows the switch."""
+class _Compiled:
+    """Switch a compiled module on or off in every copy of the library loaded in this
+    process (the host's and those bundled in the FMUs): the module attribute ``attr`` of
+    every module whose name ends with ``suffix``; an object made afterwards follows."""
 
-    def __init__(self):
-        self.saved = {name: mod._controlc for name, mod in self._modules()}
+    def __init__(self, suffix, attr):
+        self.suffix, self.attr = suffix, attr
+        self.saved = {name: getattr(mod, attr) for name, mod in self._modules()}
+        self.on = True
 
-    @staticmethod
-    def _modules():
+    def _modules(self):
         for name, mod in list(sys.modules.items()):
-            if name.endswith(".model.control") and hasattr(mod, "_controlc"):
+            if name.endswith(self.suffix) and hasattr(mod, self.attr):
                 yield name, mod
 
     def set(self, on):
+        """Switch; return whether that changed the state."""
         for name, mod in self._modules():
-            mod._controlc = self.saved.get(name) if on else None
+            setattr(mod, self.attr, self.saved.get(name) if on else None)
+        changed, self.on = self.on != on, on
+        return changed
 
 
 def _interleaved(variants, runs):
@@ -301,8 +307,20 @@ def main(argv=None):
         sim_time = SCENARIO.duration
         n_steps = SCENARIO.n_steps
         co_simulate(SCENARIO, fmu_dir)  # loads the FMUs, hence the bundled controller copy
-        twin = _ControllerTwin()
-        on, off = (lambda: twin.set(True)), (lambda: twin.set(False))
+        # the controller's compiled twin (in the host and the FMU) and the slaves' compiled
+        # methods (pneumo_fmu.fmi._slavec, in each FMU), switched per variant
+        twin = _Compiled(".model.control", "_controlc")
+        core = _Compiled(".fmi.slave", "_slavec")
+        setup_cfg = SimulationConfig(stop_time=2 * SCENARIO.Ts)
+
+        def compiled(controller=True, slaves=True):
+            def apply():
+                twin.set(controller)
+                if core.set(slaves):  # a run resets its instances at its end: the Python
+                    co_simulate(setup_cfg, fmu_dir)  # slaves of the next run are made there
+            return apply
+
+        on, off = compiled(), compiled(controller=False)
         fast = native_loop_available()
         variants = {"reference": (lambda: simulate_reference(SCENARIO), on)}
         for coupling in ("gauss-seidel", "jacobi"):
@@ -315,15 +333,16 @@ def main(argv=None):
         variants["reference, Python controller"] = (lambda: simulate_reference(SCENARIO), off)
         variants["fmu gauss fast, Python controller"] = (
             lambda: co_simulate(SCENARIO, fmu_dir, native=fast or None), off)
+        variants["fmu gauss fast, Python slaves"] = (
+            lambda: co_simulate(SCENARIO, fmu_dir, native=fast or None), compiled(slaves=False))
         for fn, switch in variants.values():  # warm-up: imports, caches
             switch()
             fn()
         medians = _interleaved(variants, args.runs)
+        on()
         # the fixed cost of a co_simulate call: loading (cached), initialising, closing
-        setup_cfg = SimulationConfig(stop_time=2 * SCENARIO.Ts)
         fixed = statistics.median(
             _timed_once(lambda: co_simulate(setup_cfg, fmu_dir)) for _ in range(5))
-        twin.set(True)
         median_us, p99_us = controller_latency(fmu_dir)
         cases = short_cases(fmu_dir, args.cases)
         # libcosim after the others, not interleaved: its worker threads outlive its runs
@@ -358,15 +377,17 @@ def main(argv=None):
             variants[name] = variant
             variant[0]()  # warm-up
             medians.update(_interleaved({name: variant}, args.runs))
-        twin.set(True)
+        on()
         rows = {}
         for name, wall in medians.items():
             fn, switch = variants[name]
             switch()
-            ref = medians["reference, Python controller" if "Python" in name else "reference"]
+            ref = medians["reference, Python controller" if "Python controller" in name
+                          else "reference"]
             rows[name] = {"median_wall_s": wall, "real_time_factor": sim_time / wall,
                           "ratio_to_reference": wall / ref, "us_per_step": wall / n_steps * 1e6,
                           "peak_memory_MiB": _peak_of_one(fn)}
+        on()
         plant_cost = plant_step_cost(fmu_dir, args.runs)
         soak = soak_test(fmu_dir, args.soak)
         per_step_long, per_step_8, peak_long, wall_long, size_long, setup = scale_test(
@@ -399,6 +420,13 @@ def main(argv=None):
                                    "overhead_us_per_step": py_overhead}
     print(f"  with the Python controller in both engines: {py_gs['ratio_to_reference']:.2f}; "
           f"overhead {py_overhead:.1f} us per step")
+    py_slaves = rows["fmu gauss fast, Python slaves"]
+    ratios["python_slaves"] = {"fmu_gs_over_reference": py_slaves["ratio_to_reference"],
+                               "compiled_over_python": py_slaves["median_wall_s"]
+                               / gs["median_wall_s"]}
+    print(f"  with the slaves' Python methods (no pneumo_fmu.fmi._slavec): "
+          f"{py_slaves['ratio_to_reference']:.2f}; the compiled methods are "
+          f"{ratios['python_slaves']['compiled_over_python']:.2f} x faster")
     if fast:
         for short in ("gauss", "jacobi"):
             speed = (rows[f"fmu {short} ctypes"]["median_wall_s"]
