@@ -6,9 +6,9 @@ on slave objects), and, off the usual path, the same statuses, messages and stat
 """
 
 import dataclasses
+import gc
 import json
 import math
-import sys
 
 import numpy as np
 import pytest
@@ -120,14 +120,22 @@ def test_a_closed_loop_of_slave_objects_is_bit_identical(config):
     assert np.ptp(rows, axis=0).max() > 0  # the run moves
 
 
-def _bundled_cores():
-    return [m for name, m in sys.modules.items() if name.endswith(".fmi._slavec")
-            and m is not _slavec]
-
-
-def _bundled_slave_modules():
-    return [m for name, m in sys.modules.items() if name.endswith(".fmi.slave")
-            and m is not slave_module and hasattr(m, "_slavec")]
+def _bundled_runtimes():
+    """The global namespaces of the slave runtimes (``fmi/slave.py``) bundled in the FMUs
+    whose slaves are alive in this process, found from the slaves themselves (a build in
+    this process may have dropped their modules from ``sys.modules``)."""
+    found = {}
+    for obj in gc.get_objects():
+        cls = type(obj)
+        if cls.__name__ not in ("SlidingModeController", "PneumaticPlant",
+                                "ReferenceTrajectory"):
+            continue
+        base = next((b for b in cls.__mro__ if b.__name__ == "TableSlave"), None)
+        if base is not None and base is not slave_module.TableSlave:
+            namespace = base.__init__.__globals__
+            if namespace.get("_slavec") is not None:
+                found[id(namespace)] = namespace
+    return list(found.values())
 
 
 @pytest.mark.parametrize("name", ["paper", "bench plant", "other laws"])
@@ -136,16 +144,16 @@ def test_the_fmus_give_the_same_run_with_and_without_the_compiled_path(fmu_dir, 
                                                                        coupling):
     config = dataclasses.replace(CONFIGS[name], stop_time=0.4)
     short = dataclasses.replace(config, stop_time=0.002)
-    co_simulate(short, fmu_dir, coupling)  # loads the FMUs: their bundled modules appear
-    modules = _bundled_slave_modules()
-    cores = _bundled_cores()
-    assert len(modules) >= 3 and len(cores) >= 3
-    saved = [m._slavec for m in modules]
+    co_simulate(short, fmu_dir, coupling)  # loads the FMUs, makes the next run's slaves
+    runtimes = _bundled_runtimes()
+    assert len(runtimes) >= 3
+    saved = [ns["_slavec"] for ns in runtimes]
+    cores = list({id(core): core for core in saved}.values())
     runs = {}
     try:
         for fast in (True, False):
-            for m, core in zip(modules, saved, strict=True):
-                m._slavec = core if fast else None
+            for ns, core in zip(runtimes, saved, strict=True):
+                ns["_slavec"] = core if fast else None
             # a run resets its instances at its end: the next run's slaves are made there
             co_simulate(short, fmu_dir, coupling)
             before = sum(c.served() for c in cores)
@@ -153,8 +161,8 @@ def test_the_fmus_give_the_same_run_with_and_without_the_compiled_path(fmu_dir, 
             served = sum(c.served() for c in cores) - before
             assert served == (3 * config.n_steps if fast else 0), fast
     finally:
-        for m, core in zip(modules, saved, strict=True):
-            m._slavec = core
+        for ns, core in zip(runtimes, saved, strict=True):
+            ns["_slavec"] = core
         co_simulate(short, fmu_dir, coupling)  # leave the cached instances compiled
     for field in runs[True].dtype.names:
         assert runs[True][field].tobytes() == runs[False][field].tobytes(), field
