@@ -7,8 +7,11 @@ three times with the value-reference counts of the real system (controller 10 in
 Gauss-Seidel loop: the compiled one (``pneumo_fmu.engines._cosim``) and the ctypes one.
 The time per step is what eight FMI calls into pythonfmu FMUs cost with no slave work at
 all: the least any engine built on these FMUs can add to the library's own work. Beside
-it, in the same process, the reference engine's time per step on the 8 s tracking run and
-the ratio a zero-overhead slave would give, ``(reference + floor) / reference``.
+it, in the same process and the same interleaved rounds, the reference engine's time per
+step on the 8 s tracking run and the ratio a zero-overhead slave would give,
+``(reference + floor) / reference``, and the project's FMUs through ``co_simulate`` with
+what they cost above the reference and the floor (both whole calls, as the benchmark
+counts them).
 """
 
 from __future__ import annotations
@@ -28,8 +31,9 @@ from pathlib import Path
 import numpy as np
 
 from pneumo_fmu.engines import master
-from pneumo_fmu.engines.master import FmuInstance
+from pneumo_fmu.engines.master import FmuInstance, co_simulate
 from pneumo_fmu.engines.monolithic import simulate_reference
+from pneumo_fmu.fmi.build import build_all
 from pneumo_fmu.model.config import SimulationConfig
 
 NULL_SLAVE = textwrap.dedent('''
@@ -119,6 +123,12 @@ def _loop(fmu, n_steps, native):
         return (time.perf_counter() - start) / n_steps * 1e6
 
 
+def _timed_per_step(fn, n_steps):
+    start = time.perf_counter()
+    fn()
+    return (time.perf_counter() - start) / n_steps * 1e6
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=8000)
@@ -127,11 +137,17 @@ def main(argv=None):
     config = SimulationConfig()
     with tempfile.TemporaryDirectory() as tmp:
         fmu = build_null_fmu(tmp)
-        variants = {"reference": lambda: simulate_reference(config).wall_time / config.n_steps
-                    * 1e6,
+        # the whole call, as the benchmark counts it
+        variants = {"reference": lambda: _timed_per_step(lambda: simulate_reference(config),
+                                                         config.n_steps),
                     "null FMUs, ctypes loop": lambda: _loop(fmu, args.steps, False)}
         if master.native_loop_available():
             variants["null FMUs, compiled loop"] = lambda: _loop(fmu, args.steps, True)
+        fmu_dir = Path(tmp) / "fmus"
+        build_all(fmu_dir)
+        # the project's FMUs: the whole co_simulate call, as the benchmark's ratio counts it
+        variants["project FMUs, co_simulate"] = lambda: _timed_per_step(
+            lambda: co_simulate(config, fmu_dir), config.n_steps)
         for fn in variants.values():
             fn()  # warm-up
         per_step = {name: [] for name in variants}
@@ -146,6 +162,10 @@ def main(argv=None):
     ref = med["reference"]
     print(f"a slave with no overhead at all: fmu / reference >= (reference + floor) / "
           f"reference = ({ref:.2f} + {floor:.2f}) / {ref:.2f} = {(ref + floor) / ref:.2f}")
+    fmu_step = med["project FMUs, co_simulate"]
+    print(f"the project's FMUs: fmu / reference = {fmu_step:.2f} / {ref:.2f} = "
+          f"{fmu_step / ref:.2f}; above the reference and the floor: "
+          f"{fmu_step - ref - floor:.2f} us per step (slave adapters, master, fixed cost)")
     return 0
 
 
