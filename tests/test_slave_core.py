@@ -195,6 +195,10 @@ def _unpatch(s):
     del s.core.step  # the library's own step again
 
 
+def _measuring(s, n):
+    s.core.chain.measure = lambda x: (0.0,) * n  # a sensor chain giving n signals, not 4
+
+
 def _raising(exc):
     def step(*args):
         raise exc
@@ -229,6 +233,9 @@ SCENARIOS = {
     "a fatal library error": (P, "a bug", [
         _steps(P, 0, 1, u_P=4.0),
         lambda s: setattr(s.core, "step", _raising(RuntimeError("a bug"))), _steps(P, 1, 1)]),
+    "library outputs of the wrong length": (P, "values to unpack (expected 4", [
+        _steps(P, 0, 1, u_P=4.0), lambda s: _measuring(s, 5), _steps(P, 1, 1),
+        lambda s: _measuring(s, 3), _steps(P, 1, 1)]),
     "state restored mid-run": (P, None, [
         _steps(P, 0, 3, u_P=4.0), lambda s: s.__dict__.__setitem__("saved", s._get_fmu_state()),
         _steps(P, 3, 4, u_P=-3.0), lambda s: s._set_fmu_state(s.__dict__.pop("saved")),

@@ -304,8 +304,9 @@ static int take(PyObject *values, PyObject **out, Py_ssize_t first, Py_ssize_t n
     if (seq == NULL)
         return -1;
     Py_ssize_t got = PySequence_Size(seq);
-    if (got < n) {
-        PyErr_Format(PyExc_ValueError, "expected %zd library outputs, got %zd", n, got);
+    if (got < n) { /* as unpacking would */
+        PyErr_Format(PyExc_ValueError, "not enough values to unpack (expected %zd, got %zd)", n,
+                     got);
         Py_DECREF(seq);
         return -1;
     }
@@ -316,6 +317,15 @@ static int take(PyObject *values, PyObject **out, Py_ssize_t first, Py_ssize_t n
         }
     Py_DECREF(seq);
     return 0;
+}
+
+/* -1 with ValueError if ``values`` has more than ``n`` items, as unpacking would */
+static int too_many(PyObject *values, Py_ssize_t n)
+{
+    if (PySequence_Size(values) <= n)
+        return 0;
+    PyErr_Format(PyExc_ValueError, "too many values to unpack (expected %zd)", n);
+    return -1;
 }
 
 /* the tuple of the attributes ``names`` */
@@ -376,12 +386,17 @@ static int library_step(Core *self, PyObject *core, PyObject *u[2], PyObject *t_
         Py_DECREF(r);
         /* y, v, p_P, p_N, m_air = x[0:5]; a = acceleration; the four measured signals */
         PyObject *x = PyObject_GetAttr(core, s_x);
-        int err = x == NULL || take(x, out, 0, 5) < 0;
+        int err = x == NULL;
+        if (!err && PySequence_Size(x) < 5) { /* as x[4] would */
+            PyErr_SetString(PyExc_IndexError, "the plant state x has fewer than 5 values");
+            err = 1;
+        }
+        err = err || take(x, out, 0, 5) < 0;
         Py_XDECREF(x);
         if (err || (out[5] = PyObject_GetAttr(core, s_acceleration)) == NULL)
             return -1;
         PyObject *m = PyObject_GetAttr(core, s_measured);
-        err = m == NULL || take(m, out, 6, 4) < 0;
+        err = m == NULL || take(m, out, 6, 4) < 0 || too_many(m, 4) < 0;
         Py_XDECREF(m);
         return err ? -1 : 0;
     }
@@ -400,11 +415,7 @@ static int library_step(Core *self, PyObject *core, PyObject *u[2], PyObject *t_
     }
     if (r == NULL)
         return -1;
-    int err = take(r, out, 0, self->n_out);
-    if (!err && PySequence_Size(r) != self->n_out) { /* as unpacking would */
-        PyErr_Format(PyExc_ValueError, "too many values to unpack (expected %zd)", self->n_out);
-        err = -1;
-    }
+    int err = take(r, out, 0, self->n_out) < 0 || too_many(r, self->n_out) < 0 ? -1 : 0;
     Py_DECREF(r);
     return err;
 }
