@@ -199,6 +199,12 @@ def _measuring(s, n):
     s.core.chain.measure = lambda x: (0.0,) * n  # a sensor chain giving n signals, not 4
 
 
+def _shortening(plant):
+    def step(*args):
+        plant.x = plant.x[:4]  # a library bug: fmi2Fatal in both, with the same exception
+    return step
+
+
 def _raising(exc):
     def step(*args):
         raise exc
@@ -236,6 +242,9 @@ SCENARIOS = {
     "library outputs of the wrong length": (P, "values to unpack (expected 4", [
         _steps(P, 0, 1, u_P=4.0), lambda s: _measuring(s, 5), _steps(P, 1, 1),
         lambda s: _measuring(s, 3), _steps(P, 1, 1)]),
+    "a plant state too short": (P, "list index out of range", [
+        _steps(P, 0, 1, u_P=4.0), lambda s: setattr(s.core, "step", _shortening(s.core)),
+        _steps(P, 1, 1)]),
     "state restored mid-run": (P, None, [
         _steps(P, 0, 3, u_P=4.0), lambda s: s.__dict__.__setitem__("saved", s._get_fmu_state()),
         _steps(P, 3, 4, u_P=-3.0), lambda s: s._set_fmu_state(s.__dict__.pop("saved")),

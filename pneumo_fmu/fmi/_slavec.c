@@ -388,7 +388,8 @@ static int library_step(Core *self, PyObject *core, PyObject *u[2], PyObject *t_
         PyObject *x = PyObject_GetAttr(core, s_x);
         int err = x == NULL;
         if (!err && PySequence_Size(x) < 5) { /* as x[4] would */
-            PyErr_SetString(PyExc_IndexError, "the plant state x has fewer than 5 values");
+            PyErr_SetString(PyExc_IndexError, PyList_Check(x) ? "list index out of range"
+                                                                : "tuple index out of range");
             err = 1;
         }
         err = err || take(x, out, 0, 5) < 0;
