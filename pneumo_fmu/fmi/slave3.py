@@ -102,13 +102,21 @@ class Fmi3Table:
     # -- registration and XML: pythonfmu3's, not pythonfmu's ---------------------------------
     log_categories = Fmi3SlaveBase.log_categories
     register_variable = Fmi3SlaveBase.register_variable
-    to_xml = Fmi3SlaveBase.to_xml
     log = Fmi3SlaveBase.log
+
+    def to_xml(self, model_options=None):
+        """pythonfmu3's modelDescription, from the table's variables registered first (as
+        :meth:`TableSlave.to_xml`: the FMI calls read the attributes, which ``__init__`` set
+        to their start values, so the variables serve the XML only)."""
+        if not self._registered:
+            for var in self.VARIABLES:
+                self._register(var)
+            self._registered = True
+        return Fmi3SlaveBase.to_xml(self, {} if model_options is None else model_options)
 
     def _register(self, var):
         attr = attribute_name(var.name)
         pytype = float if var.type == "Real" else int
-        setattr(self, attr, pytype(var.start if var.start is not None else 0))
         initial = var.effective_initial
         common = dict(
             causality=Fmi3Causality[var.causality],
