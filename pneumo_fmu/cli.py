@@ -124,11 +124,14 @@ def build_parser():
                      "velocity, or the nominal model (default: the preset's, differentiate)")
     sim.add_argument("--seed", type=int, default=None, help="sensor-noise seed (default: 0)")
     sim.add_argument("--plant-param", type=_key_values, action="append", default=None,
-                     metavar="NAME=VALUE", help="change a bench parameter of the plant")
+                     metavar="NAME=VALUE", help="change a parameter of the plant only (the "
+                     "controller keeps its nominal model), named as in sweep specs: "
+                     "plant.NAME (bench parameters, e.g. M), effects.NAME (realistic effects, "
+                     "e.g. F_c), bench_effects.NAME (with --plant bench, e.g. F_s) or "
+                     "sensors.NAME; a name without a group is looked up in that order")
     sim.add_argument("--gain", type=_key_values, action="append", default=None,
                      metavar="NAME=VALUE", help="change a controller gain of the preset "
-                     "(lambda, lambda_m, lambda_M, alpha, k, C1, k1, tau_a, L_p, st_margin, "
-                     "L_a, diff_order, L_y, c_sigma, obs_omega, obs_lp)")
+                     f"({', '.join(_gain_names())})")
     sim.add_argument("--out", default=None, metavar="CSV", help="write the result as CSV")
     sim.add_argument("--plot", default=None, metavar="DIR", help="draw the figures into DIR")
     sim.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
@@ -170,25 +173,92 @@ def build_parser():
 #: Command-line aliases of gain names (``lambda`` is a Python keyword).
 _GAIN_ALIASES = {"lambda": "lambda_"}
 
+#: What ``--plant-param`` changes, in the order a name without a group is looked up.
+_PLANT_GROUPS = ("plant", "effects", "bench_effects", "sensors")
+
+
+def _gain_names():
+    """The controller gains by their command-line names (``--gain``)."""
+    from dataclasses import fields
+
+    from .model.params import ControllerGains
+
+    aliases = {v: k for k, v in _GAIN_ALIASES.items()}
+    return [aliases.get(f.name, f.name) for f in fields(ControllerGains)]
+
+
+def _plant_parameter_names():
+    """The names ``--plant-param`` knows, group by group, for its error message."""
+    from dataclasses import fields
+
+    from .model.params import BenchEffects, BenchParameters, RealisticEffects, SensorParameters
+
+    classes = (BenchParameters, RealisticEffects, BenchEffects, SensorParameters)
+    return "; ".join(f"{group}.({', '.join(f.name for f in fields(cls))})"
+                     for group, cls in zip(_PLANT_GROUPS, classes, strict=True))
+
+
+def _plant_changes(pairs, plant):
+    """``{group: {field: value}}`` of the ``--plant-param`` pairs (groups of
+    :data:`_PLANT_GROUPS`, names and kinds as in sweep specs); a ValueError names the
+    parameter and what is allowed."""
+    from .studies.sweep_spec import parameter_kind
+
+    changes = {g: {} for g in _PLANT_GROUPS}
+    for name, value in pairs:
+        if "." in name:
+            key, kind = parameter_kind(name)
+        else:  # the first group that has the name, else the bench parameters' error
+            for group in _PLANT_GROUPS:
+                try:
+                    key, kind = parameter_kind(f"{group}.{name}")
+                    break
+                except ValueError:
+                    continue
+            else:
+                raise ValueError(f"--plant-param {name}: no plant parameter of that name; "
+                                 f"known: {_plant_parameter_names()}")
+        group, _, field_name = key.partition(".")
+        if group not in _PLANT_GROUPS:
+            raise ValueError(f"--plant-param {name}: not a plant parameter; give "
+                             f"{', '.join(g + '.NAME' for g in _PLANT_GROUPS)}")
+        if kind == "int":
+            if not value.is_integer():
+                raise ValueError(f"--plant-param {name} = {value!r}: an integer is expected")
+            value = int(value)
+        elif kind != "float":
+            raise ValueError(f"--plant-param {name}: a {kind} parameter, not a number")
+        changes[group][field_name] = value
+    if changes["bench_effects"] and plant != "bench":
+        raise ValueError(f"--plant-param bench_effects.*: the bench plant's effects apply "
+                         f"with --plant bench only, not --plant {plant}")
+    return changes
+
 
 def _config_from_args(args):
     from dataclasses import replace
 
     from .model.config import preset_config
-    from .model.params import BenchParameters, effects_for
+    from .model.params import BENCH_EFFECTS, BenchParameters, effects_for
 
-    bench = BenchParameters()
-    if args.plant_param:
-        bench = bench.replace(**dict(args.plant_param))
+    changes = _plant_changes(args.plant_param or (), args.plant)
+    bench = BenchParameters().replace(**changes["plant"])
     gains = {_GAIN_ALIASES.get(k, k): v for k, v in (args.gain or ())}
     if float(gains.get("diff_order", 0)).is_integer() and "diff_order" in gains:
         gains["diff_order"] = int(gains["diff_order"])  # a non-integer is refused by the gains
+    effects0, sensors0 = effects_for(args.plant)
+    effects = effects0.replace(**changes["effects"]) if changes["effects"] else None
+    bench_effects = (BENCH_EFFECTS.replace(**changes["bench_effects"])
+                     if changes["bench_effects"] else None)
     sensors = None
-    if args.seed is not None:
-        sensors = replace(effects_for(args.plant)[1], seed=args.seed)
+    if changes["sensors"] or args.seed is not None:
+        sensors = sensors0.replace(**changes["sensors"])
+        if args.seed is not None:
+            sensors = replace(sensors, seed=args.seed)
     return preset_config(
         args.preset, gains=gains, law=args.law, scenario=args.scenario, plant=args.plant,
         stop_time=args.stop_time, Ts=args.step, bench=bench, sensors=sensors,
+        effects=effects, bench_effects=bench_effects,
         accel=args.accel, pressure_law=args.pressure_law, discretization=args.discretization,
         equivalent_control=args.equivalent_control, differentiator=args.differentiator,
         observer=args.observer, pressure_reference=args.pressure_reference,

@@ -25,6 +25,14 @@ from pneumo_fmu.results import read_csv
         (["simulate", "--preset", "low-chattering", "--gain", "lambda_M=15"],
          "must exceed lambda_m"),
         (["simulate", "--gain", "diff_order=2.5"], "diff_order = 2.5 is not an integer"),
+        (["simulate", "--plant-param", "foo=1"],
+         r"--plant-param foo: no plant parameter .*effects\.\(tau_spool, F_c"),
+        (["simulate", "--plant-param", "F_c=1e9"], r"parameter F_c = 1000000000.0 .*\[0, 10000\]"),
+        (["simulate", "--plant-param", "nominal.M=3"], "nominal.M: not a plant parameter"),
+        (["simulate", "--plant-param", "lines=0.5"], "lines = 0.5: an integer is expected"),
+        (["simulate", "--plant-param", "valve=1"], "valve: a str parameter, not a number"),
+        (["simulate", "--plant-param", "bench_effects.F_s=100"],
+         "apply with --plant bench only, not --plant realistic"),
     ],
 )
 def test_bad_input_is_one_line_and_non_zero(capsys, args, match):
@@ -191,3 +199,34 @@ def test_new_options_refuse_bad_values_in_one_line(capsys, args, match):
     status = main(["simulate", "--engine", "reference", "--stop-time", "0.1", *args])
     err = capsys.readouterr().err
     assert status != 0 and match in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["--plant-param", "F_c=60"], {"effects": {"F_c": 60.0}}),
+        (["--plant-param", "effects.F_c=60", "--plant-param", "M=12"],
+         {"effects": {"F_c": 60.0}, "bench": {"M": 12.0}}),
+        (["--plant", "bench", "--plant-param", "F_s=100", "--plant-param", "lines=0"],
+         {"bench_effects": {"F_s": 100.0, "lines": 0}}),
+        (["--plant-param", "sensors.sigma_y=0", "--seed", "3"],
+         {"sensors": {"sigma_y": 0.0, "seed": 3}}),
+    ],
+)
+def test_plant_param_changes_the_plant_only(args, expected):
+    from pneumo_fmu.cli import _config_from_args, build_parser
+    from pneumo_fmu.model.config import SimulationConfig
+
+    config = _config_from_args(build_parser().parse_args(["simulate", *args]))
+    default = SimulationConfig(plant=config.plant)
+    for group, values in expected.items():
+        changed = getattr(config, group)
+        assert changed is not None, group
+        for name, value in values.items():
+            assert getattr(changed, name) == value and type(getattr(changed, name)) is type(value)
+    if "bench" in expected:  # the controller keeps its nominal model
+        assert config.nominal == default.nominal and config.bench != default.bench
+    elif "bench_effects" in expected:
+        assert config.plant_bench_effects() != default.plant_bench_effects()
+    else:
+        assert config.plant_effects() != default.plant_effects()
