@@ -6,7 +6,7 @@ from scipy.integrate import solve_ivp
 
 from pneumo_fmu.model.config import SimulationConfig
 from pneumo_fmu.model.params import BenchParameters, SensorParameters, effects_for
-from pneumo_fmu.model.plant import Plant, equilibrium_p_N, integrate, rhs
+from pneumo_fmu.model.plant import Plant, SensorChain, equilibrium_p_N, integrate, rhs
 from pneumo_fmu.model.reference import reference
 
 BENCH = BenchParameters()
@@ -128,6 +128,39 @@ def test_state_round_trip_restores_the_noise_sequence():
     plant.set_state(saved)
     again = [plant.step(2.0, -2.0, 1e-3) and plant.measured for _ in range(10)]
     assert first == again
+
+
+def _noise_of(chain, n):
+    """The next n rows of noise of a chain without converters, measuring a zero state."""
+    return [chain.measure([0.0] * 8) for _ in range(n)]
+
+
+def test_noise_drawn_in_chunks_is_the_sequence_of_whole_blocks():
+    sensors = SensorParameters(adc_bits=0, seed=3)
+    gen = np.random.Generator(np.random.PCG64(3))
+    scale = np.array((sensors.sigma_y, sensors.sigma_v, sensors.sigma_p, sensors.sigma_p))
+    n = 2 * SensorChain.BLOCK + 100  # across chunks and blocks
+    whole = [tuple(row) for _ in range(3)
+             for row in (gen.standard_normal((SensorChain.BLOCK, 4)) * scale).tolist()][:n]
+    chain = SensorChain(sensors, BENCH.l)
+    assert _noise_of(chain, n) == whole
+    assert len(chain._block) == SensorChain.CHUNK  # of the third block, only its first chunk
+    chain.reset()
+    assert _noise_of(chain, 10) == whole[:10]
+
+
+@pytest.mark.parametrize("done", [0, 1, SensorChain.CHUNK - 1, SensorChain.CHUNK, 300,
+                                  SensorChain.BLOCK - 1, SensorChain.BLOCK,
+                                  SensorChain.BLOCK + 5])
+def test_noise_state_restores_the_sequence_anywhere_in_a_block(done):
+    sensors = SensorParameters(adc_bits=0)
+    chain = SensorChain(sensors, BENCH.l)
+    _noise_of(chain, done)
+    saved = chain.get_state()
+    ahead = _noise_of(chain, 600)
+    other = SensorChain(sensors, BENCH.l)
+    other.set_state(saved)
+    assert _noise_of(other, 600) == ahead
 
 
 def test_bad_initial_state_is_refused():

@@ -439,10 +439,13 @@ class SensorChain:
     the stroke. Velocity: the plant's low-pass state ``v_f`` (analog differentiation and
     first-order filter) plus noise. Pressures: noise, then converters spanning 0..p_range.
 
-    The noise comes from numpy's PCG64 generator seeded with ``sensors.seed``, drawn in
-    blocks of :attr:`BLOCK` samples of the four sensors (one row per measurement), so that a
-    sample costs an index rather than a generator call. The state is the generator's state
-    at the start of the current block and the position in it.
+    The noise comes from numpy's PCG64 generator seeded with ``sensors.seed``, in blocks of
+    :attr:`BLOCK` samples of the four sensors (one row per measurement). A block is drawn
+    :attr:`CHUNK` rows at a time, when the measurements reach them, and converted to plain
+    floats, so that a sample costs an index rather than a generator call, and a run pays
+    only for the rows it measures (the generator draws the same values in chunks as in one
+    call). The state is the generator's state at the start of the current block and the
+    position in it.
 
     Parameters
     ----------
@@ -452,6 +455,7 @@ class SensorChain:
     """
 
     BLOCK = 4096
+    CHUNK = 256
 
     def __init__(self, sensors, stroke):
         self.sensors = sensors
@@ -460,6 +464,7 @@ class SensorChain:
         self._q_y = stroke / 2**bits if bits else 0.0
         self._q_p = sensors.p_range / 2**bits if bits else 0.0
         self._sigma = (sensors.sigma_y, sensors.sigma_v, sensors.sigma_p, sensors.sigma_p)
+        self._scale = np.array(self._sigma)
         self.reset()
 
     def reset(self):
@@ -469,9 +474,16 @@ class SensorChain:
 
     def _new_block(self):
         self._block_state = self._gen.bit_generator.state
-        noise = self._gen.standard_normal((self.BLOCK, 4)) * np.array(self._sigma)
-        self._block = noise.tolist()  # plain floats: cheap to index in the hot loop
+        self._block = []  # the rows drawn so far, plain floats: cheap to index in the hot loop
+        self._limit = 0  # how many
         self._pos = 0
+
+    def _draw(self):
+        """Draw the block's next CHUNK rows, or start the next block at the end of this one."""
+        if self._limit == self.BLOCK:
+            self._new_block()
+        self._block += (self._gen.standard_normal((self.CHUNK, 4)) * self._scale).tolist()
+        self._limit += self.CHUNK
 
     @staticmethod
     def _adc(value, lo, hi, q):
@@ -484,8 +496,8 @@ class SensorChain:
 
     def measure(self, x):
         """Return the measured ``(y, v, p_P, p_N)`` for the plant state ``x``."""
-        if self._pos == self.BLOCK:
-            self._new_block()
+        if self._pos == self._limit:
+            self._draw()
         e_y, e_v, e_pP, e_pN = self._block[self._pos]
         self._pos += 1
         half = self.stroke / 2
@@ -507,6 +519,8 @@ class SensorChain:
         self._gen.bit_generator.state = state["block_start"]
         self._new_block()
         self._pos = int(state["position"])
+        while self._limit < min(self._pos, self.BLOCK):
+            self._draw()
 
 
 def _plain(obj):
