@@ -178,15 +178,23 @@ static int core_init(Core *self, PyObject *args, PyObject *kwds)
 
 /* -- get_real / set_real ------------------------------------------------------------------ */
 
-/* whether ``vrs`` is the cached list under ``key`` (1), not (0), or an error (-1) */
-static int cached(Core *self, PyObject *key, PyObject *vrs)
+/* whether ``vrs`` is the cached list under ``key`` (1), not (0), or an error (-1); the list
+ * (borrowed) into *found when it is */
+static int cached_list(Core *self, PyObject *key, PyObject *vrs, PyObject **found)
 {
     PyObject *list = attr(self, key);
+    *found = list;
     if (list == NULL)
         return PyErr_Occurred() ? -1 : 0;
     if (list == Py_None)
         return 0;
     return PyObject_RichCompareBool(vrs, list, Py_EQ);
+}
+
+static int cached(Core *self, PyObject *key, PyObject *vrs)
+{
+    PyObject *found;
+    return cached_list(self, key, vrs, &found);
 }
 
 /* the attribute names of the cached list ``list`` of get_real (borrowed), or NULL */
@@ -221,11 +229,12 @@ static PyObject *get_names(Core *self, PyObject *list)
 
 static PyObject *core_get_real(Core *self, PyObject *vrs)
 {
-    int hit = cached(self, s_get_vrs, vrs);
+    PyObject *list;
+    int hit = cached_list(self, s_get_vrs, vrs, &list);
     if (hit < 0)
         return NULL;
     if (hit) { /* list(self._getter(self)): the same attributes, read from the dict */
-        PyObject *names = get_names(self, attr(self, s_get_vrs));
+        PyObject *names = get_names(self, list);
         Py_ssize_t n = names ? PyTuple_Size(names) : 0;
         PyObject *out = names ? PyList_New(n) : NULL;
         for (Py_ssize_t i = 0; out != NULL && i < n; i++) {
