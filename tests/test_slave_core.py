@@ -324,3 +324,25 @@ def test_fast_step_must_name_every_output():
     with pytest.raises(ValueError, match="Broken.FAST_STEP: its outputs .* are not the FMU's "
                                          "outputs"):
         Broken(instance_name="broken")
+
+
+def test_the_hot_methods_sit_in_each_slave_class_own_dict():
+    """pythonfmu's wrapper looks them up at every call: found in the first class of the MRO,
+    they are TableSlave's functions, or an override, which stays the definition below."""
+    table = slave_module.TableSlave
+    for cls in (*SLAVES, PneumaticServo):
+        for name in table._HOT:
+            assert vars(cls)[name] is getattr(cls, name)
+    assert vars(PneumaticPlant)["do_step"] is table.do_step
+
+    class Override(PneumaticPlant):
+        def get_real(self, vrs):
+            return table.get_real(self, vrs)
+
+    class Child(Override):
+        pass
+
+    assert vars(Child)["get_real"] is Override.get_real
+    assert vars(Child)["do_step"] is table.do_step
+    s = _make(Child, True)
+    assert "get_real" not in s.__dict__ and "set_real" in s.__dict__

@@ -147,6 +147,19 @@ class TableSlave(Fmi2Slave):
     #: :meth:`update_outputs` do (tests compare the two).
     FAST_STEP = None
 
+    #: the methods pythonfmu's wrapper calls at every step
+    _HOT = ("do_step", "get_real", "set_real")
+
+    def __init_subclass__(cls, **kwargs):
+        # pythonfmu's wrapper looks these up by a new name string at every call, which
+        # Python's type cache (keyed by the string object) never holds, so each call walks
+        # the class's MRO: in the class's own dict, the walk ends at the first class. The same
+        # function objects, so an override stays the definition (see _bind_fast)
+        super().__init_subclass__(**kwargs)
+        for name in cls._HOT:
+            if name not in cls.__dict__:
+                setattr(cls, name, getattr(cls, name))
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         register_in_python_host()  # a clean exit of a Python host (pythonfmu_exit)
