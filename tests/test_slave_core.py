@@ -36,6 +36,10 @@ CONFIGS = {
 }
 
 
+def _fast_step_owner(cls):
+    return next(c for c in cls.__mro__ if "FAST_STEP" in vars(c))
+
+
 def _make(cls, fast, params=None):
     """A slave of ``cls``, with the compiled hot path (``fast``) or without, initialised with
     ``params`` ({variable name: value})."""
@@ -46,7 +50,10 @@ def _make(cls, fast, params=None):
     finally:
         slave_module._slavec = saved
     assert ("do_step" in s.__dict__) == (fast and cls.FAST_STEP is not None
-                                        and cls.do_step is slave_module.TableSlave.do_step)
+                                        and cls.do_step is slave_module.TableSlave.do_step
+                                        and cls.step is _fast_step_owner(cls).step
+                                        and cls.update_outputs
+                                        is _fast_step_owner(cls).update_outputs)
     s.setup_experiment(0.0, None)
     s.enter_initialization_mode()
     for name, value in (params or {}).items():
@@ -346,3 +353,45 @@ def test_the_hot_methods_sit_in_each_slave_class_own_dict():
     assert vars(Child)["do_step"] is table.do_step
     s = _make(Child, True)
     assert "get_real" not in s.__dict__ and "set_real" in s.__dict__
+
+
+def test_a_class_overriding_what_fast_step_stands_for_keeps_the_python_step():
+    # FAST_STEP does what the declaring class's update_outputs does: a subclass that changes
+    # an output there must not be stepped by the compiled path, which would skip its change
+    class Shifted(ReferenceTrajectory):
+        def update_outputs(self, time):
+            super().update_outputs(time)
+            self.y_d += 1.0
+
+    fast, python = _make(Shifted, True), _make(Shifted, False)
+    assert "do_step" not in fast.__dict__ and "get_real" in fast.__dict__
+    assert fast.do_step(0.0, 1e-3) and python.do_step(0.0, 1e-3)
+    assert fast.y_d == python.y_d == ReferenceTrajectory.FAST_STEP[3](1e-3, fast.core)[0] + 1.0
+
+
+def test_library_outputs_from_an_iterator_are_taken_as_unpacking_takes_them():
+    # unpacking takes any iterable; the compiled step must too (not leave an error set)
+    def outputs_one_by_one(t, core):
+        return iter(ReferenceTrajectory.FAST_STEP[3](t, core))
+
+    class OneByOne(ReferenceTrajectory):
+        FAST_STEP = (*ReferenceTrajectory.FAST_STEP[:3], outputs_one_by_one)
+
+        def update_outputs(self, time):
+            (self.y_d, self.v_d, self.a_d, self.j_d, self.p_Pd,
+             self.dp_Pd) = outputs_one_by_one(time, self.core)
+
+    fast, python = _make(OneByOne, True), _make(OneByOne, False)
+    before = _slavec.served()
+    assert fast.do_step(0.0, 1e-3) is True and python.do_step(0.0, 1e-3) is True
+    assert _slavec.served() - before == 1  # the compiled step served it
+    names = ("y_d", "v_d", "a_d", "j_d", "p_Pd", "dp_Pd")
+    assert [getattr(fast, n) for n in names] == [getattr(python, n) for n in names]
+
+
+@pytest.mark.parametrize("method, args", [("get_real", ([0],)), ("set_real", ([0], [1.0])),
+                                          ("do_step", (0.0, 1e-3))])
+def test_a_core_never_initialised_is_an_error_not_a_crash(method, args):
+    core = _slavec.Core.__new__(_slavec.Core)
+    with pytest.raises(RuntimeError, match="Core: not initialised"):
+        getattr(core, method)(*args)

@@ -68,6 +68,7 @@ typedef struct {
 static int core_traverse(Core *self, visitproc visit, void *arg)
 {
 #define VISIT_REF(field) Py_VISIT(self->field);
+    Py_VISIT(Py_TYPE((PyObject *)self)); /* a heap type: its instances keep it alive */
     CORE_REFS(VISIT_REF)
     return 0;
 }
@@ -218,6 +219,10 @@ static PyObject *get_names(Core *self, PyObject *list)
     }
     Py_XDECREF(attrs);
     Py_XDECREF(cls);
+    if (PyErr_Occurred() && !PyErr_ExceptionMatches(PyExc_Exception)) {
+        Py_XDECREF(names); /* KeyboardInterrupt, SystemExit: not ours to swallow */
+        return NULL;
+    }
     PyErr_Clear(); /* no cache: the getter serves */
     if (names == NULL)
         return NULL;
@@ -227,14 +232,27 @@ static PyObject *get_names(Core *self, PyObject *list)
     return names;
 }
 
+/* a Core that __init__ has not set up (or the collector has cleared) serves nothing */
+static int unready(Core *self)
+{
+    if (self->dict != NULL)
+        return 0;
+    PyErr_SetString(PyExc_RuntimeError, "_slavec.Core: not initialised (call Core(slave, ...))");
+    return 1;
+}
+
 static PyObject *core_get_real(Core *self, PyObject *vrs)
 {
     PyObject *list;
+    if (unready(self))
+        return NULL;
     int hit = cached_list(self, s_get_vrs, vrs, &list);
     if (hit < 0)
         return NULL;
     if (hit) { /* list(self._getter(self)): the same attributes, read from the dict */
+        Py_INCREF(list); /* get_names may run Python code that rebinds _get_vrs */
         PyObject *names = get_names(self, list);
+        Py_DECREF(list);
         Py_ssize_t n = names ? PyTuple_Size(names) : 0;
         PyObject *out = names ? PyList_New(n) : NULL;
         for (Py_ssize_t i = 0; out != NULL && i < n; i++) {
@@ -252,7 +270,9 @@ static PyObject *core_get_real(Core *self, PyObject *vrs)
             return NULL;
         PyObject *getter = attr(self, s_getter);
         if (getter != NULL) {
+            Py_INCREF(getter); /* the call may rebind _getter */
             PyObject *values = PyObject_CallFunctionObjArgs(getter, self->slave, NULL);
+            Py_DECREF(getter);
             if (values == NULL)
                 return NULL;
             out = PySequence_List(values);
@@ -267,6 +287,8 @@ static PyObject *core_get_real(Core *self, PyObject *vrs)
 
 static PyObject *core_set_real(Core *self, PyObject *const *args, Py_ssize_t nargs)
 {
+    if (unready(self))
+        return NULL;
     if (nargs != 2) {
         PyErr_Format(PyExc_TypeError, "set_real() takes 2 arguments (%zd given)", nargs);
         return NULL;
@@ -306,16 +328,22 @@ static PyObject *core_set_real(Core *self, PyObject *const *args, Py_ssize_t nar
 
 /* -- do_step ------------------------------------------------------------------------------ */
 
-/* take ``n`` library outputs from the sequence ``values`` into out[first:first + n] */
-static int take(PyObject *values, PyObject **out, Py_ssize_t first, Py_ssize_t n)
+/* take ``n`` library outputs from the iterable ``values`` into out[first:first + n]; with
+ * ``exact``, more than ``n`` is refused too (as unpacking would) */
+static int take(PyObject *values, PyObject **out, Py_ssize_t first, Py_ssize_t n, int exact)
 {
     PyObject *seq = PySequence_Fast(values, "library outputs must be a sequence");
     if (seq == NULL)
         return -1;
-    Py_ssize_t got = PySequence_Size(seq);
+    Py_ssize_t got = PySequence_Size(seq); /* a list or a tuple: cannot fail */
     if (got < n) { /* as unpacking would */
         PyErr_Format(PyExc_ValueError, "not enough values to unpack (expected %zd, got %zd)", n,
                      got);
+        Py_DECREF(seq);
+        return -1;
+    }
+    if (exact && got > n) {
+        PyErr_Format(PyExc_ValueError, "too many values to unpack (expected %zd)", n);
         Py_DECREF(seq);
         return -1;
     }
@@ -326,15 +354,6 @@ static int take(PyObject *values, PyObject **out, Py_ssize_t first, Py_ssize_t n
         }
     Py_DECREF(seq);
     return 0;
-}
-
-/* -1 with ValueError if ``values`` has more than ``n`` items, as unpacking would */
-static int too_many(PyObject *values, Py_ssize_t n)
-{
-    if (PySequence_Size(values) <= n)
-        return 0;
-    PyErr_Format(PyExc_ValueError, "too many values to unpack (expected %zd)", n);
-    return -1;
 }
 
 /* the tuple of the attributes ``names`` */
@@ -395,18 +414,19 @@ static int library_step(Core *self, PyObject *core, PyObject *u[2], PyObject *t_
         Py_DECREF(r);
         /* y, v, p_P, p_N, m_air = x[0:5]; a = acceleration; the four measured signals */
         PyObject *x = PyObject_GetAttr(core, s_x);
-        int err = x == NULL;
-        if (!err && PySequence_Size(x) < 5) { /* as x[4] would */
+        Py_ssize_t nx = x == NULL ? -1 : PySequence_Size(x); /* -1 with the exception set */
+        int err = nx < 0;
+        if (!err && nx < 5) { /* as x[4] would */
             PyErr_SetString(PyExc_IndexError, PyList_Check(x) ? "list index out of range"
                                                                 : "tuple index out of range");
             err = 1;
         }
-        err = err || take(x, out, 0, 5) < 0;
+        err = err || take(x, out, 0, 5, 0) < 0;
         Py_XDECREF(x);
         if (err || (out[5] = PyObject_GetAttr(core, s_acceleration)) == NULL)
             return -1;
         PyObject *m = PyObject_GetAttr(core, s_measured);
-        err = m == NULL || take(m, out, 6, 4) < 0 || too_many(m, 4) < 0;
+        err = m == NULL || take(m, out, 6, 4, 1) < 0;
         Py_XDECREF(m);
         return err ? -1 : 0;
     }
@@ -425,7 +445,7 @@ static int library_step(Core *self, PyObject *core, PyObject *u[2], PyObject *t_
     }
     if (r == NULL)
         return -1;
-    int err = take(r, out, 0, self->n_out) < 0 || too_many(r, self->n_out) < 0 ? -1 : 0;
+    int err = take(r, out, 0, self->n_out, 1) < 0 ? -1 : 0;
     Py_DECREF(r);
     return err;
 }
@@ -450,6 +470,8 @@ static PyObject *step_raised(Core *self, PyObject *current_time)
 
 static PyObject *core_do_step(Core *self, PyObject *const *args, Py_ssize_t nargs)
 {
+    if (unready(self))
+        return NULL;
     if (nargs != 2) {
         PyErr_Format(PyExc_TypeError, "do_step() takes 2 arguments (%zd given)", nargs);
         return NULL;

@@ -212,9 +212,20 @@ class TableSlave(Fmi2Slave):
         cls = type(self)
         for name in ("get_real", "set_real", "do_step"):
             if getattr(cls, name) is getattr(TableSlave, name) and (
-                    name != "do_step" or self.FAST_STEP is not None):
+                    name != "do_step" or self._fast_step_applies()):
                 setattr(self, name, getattr(fast, name))
         return fast
+
+    def _fast_step_applies(self):
+        """Whether FAST_STEP still says what a step does: it stands for the :meth:`step` and
+        :meth:`update_outputs` of the class that declares it, so a subclass that overrides
+        either keeps the Python :meth:`do_step`."""
+        if self.FAST_STEP is None:
+            return False
+        cls = type(self)
+        owner = next(c for c in cls.__mro__ if "FAST_STEP" in c.__dict__)
+        return all(getattr(cls, name) is getattr(owner, name)
+                   for name in ("step", "update_outputs"))
 
     # -- registration ----------------------------------------------------------------------
     def to_xml(self, model_options=None):
