@@ -200,6 +200,30 @@ def test_the_band_gives_percentiles_and_the_papers_place(tmp_path):
     assert plot_band(table, tmp_path).is_file()
 
 
+def test_the_band_keeps_presets_of_one_law_apart(tmp_path):
+    # paper and low-chattering both run the twisting law: one band per preset, each against
+    # the paper's twisting figure, not one band mixing the two controllers
+    pd = pytest.importorskip("pandas")
+    from pneumo_fmu.studies.sweep_report import band, format_band, plot_band
+
+    n = 50
+    table = pd.DataFrame({
+        "law": ["twisting"] * (2 * n),
+        "preset": ["paper"] * n + ["low-chattering"] * n,
+        "status": ["ok"] * (2 * n),
+        "max_pos_error_mm": np.concatenate([np.full(n, 2.0), np.full(n, 4.0)]),
+    })
+    rows = {r["group"]: r for r in band(table) if r["metric"] == "max_pos_error_mm"}
+    assert set(rows) == {"twisting (paper)", "twisting (low-chattering)"}
+    assert rows["twisting (paper)"]["p50"] == 2.0 and rows["twisting (paper)"]["cases"] == n
+    assert rows["twisting (low-chattering)"]["p95"] == 4.0
+    assert {r["paper"] for r in rows.values()} == {3.0}
+    assert "twisting (low-chattering)" in format_band(band(table))
+    assert plot_band(table, tmp_path).is_file()
+    one = band(table[table["preset"] == "paper"])  # one preset: grouped by law, as before
+    assert {r["group"] for r in one} == {"twisting"} and one[0]["preset"] is None
+
+
 def test_the_acceleration_output_is_the_right_hand_sides():
     from pneumo_fmu.model.benchplant import bench_acceleration, bench_rhs
 

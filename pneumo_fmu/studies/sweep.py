@@ -591,7 +591,8 @@ def add_sweep_commands(subparsers):
                      "max_pressure_error_bar=0.06 (repeatable)")
     rep.add_argument("--plot", default=None, metavar="DIR", help="draw the figures into DIR")
     rep.add_argument("--band", action="store_true", help="also print the predictive band: "
-                     "the 5, 50 and 95 %% values of the paper's figures per law and where the "
+                     "the 5, 50 and 95 %% values of the paper's figures per law (and preset, when "
+                     "several) and where the "
                      "paper's experimental figure falls (with --plot: band.png)")
     rep.add_argument("--json", action="store_true", help="print the summary as JSON")
     rep.set_defaults(func=cmd_sweep_report)

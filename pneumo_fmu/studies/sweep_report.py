@@ -184,8 +184,29 @@ def _is_grid(table, cols, max_side=40):
 BAND_PERCENTILES = (5, 50, 95)
 
 
+def _band_groups(table):
+    """``(label, law, preset, cases that ran)`` per law, and per preset where the results
+    hold more than one (``paper`` and ``low-chattering`` share the twisting law: pooled, one
+    band would mix two controllers)."""
+    if "law" not in table.columns:
+        return []
+    ran = table["status"] == "ok"
+    split = "preset" in table.columns and table["preset"].nunique() > 1
+    keys = (sorted(set(zip(table["law"], table["preset"], strict=True))) if split
+            else [(law, None) for law in sorted(table["law"].unique())])
+    out = []
+    for law, preset in keys:
+        mask = ran & (table["law"] == law)
+        if preset is not None:
+            mask &= table["preset"] == preset
+        out.append((f"{law} ({preset})" if preset is not None else law, law, preset,
+                    table[mask]))
+    return out
+
+
 def band(table, figures=None):
-    """The predictive band of a sweep: percentiles of the paper's figures, per law.
+    """The predictive band of a sweep: percentiles of the paper's figures, per law (and per
+    preset where the results hold more than one).
 
     Parameters
     ----------
@@ -198,23 +219,24 @@ def band(table, figures=None):
     Returns
     -------
     list of dict
-        One per (law, metric) over the cases that ran: ``law``, ``metric``, ``cases``,
-        ``p5``, ``p50``, ``p95`` (in the metric's unit), ``paper`` (None if the paper gives
-        no figure) and ``paper_rank``: the fraction of cases whose value is below the
-        paper's figure (0: every case is above it, 1: every case is below it).
+        One per (group, metric) over the cases that ran: ``group`` (the law, or "law
+        (preset)"), ``law``, ``preset`` (None unless the presets vary), ``metric``,
+        ``cases``, ``p5``, ``p50``, ``p95`` (in the metric's unit), ``paper`` (the figure of
+        the paper's experiment with that law; None if the paper gives none) and
+        ``paper_rank``: the fraction of cases whose value is below the paper's figure (0:
+        every case is above it, 1: every case is below it).
     """
     figures = PAPER_FIGURES if figures is None else figures
     out = []
-    laws = sorted(table["law"].unique()) if "law" in table.columns else []
-    for law in laws:
-        sub = table[(table["law"] == law) & (table["status"] == "ok")]
+    for label, law, preset, sub in _band_groups(table):
         for m in dict.fromkeys(k for f in figures.values() for k in f):
             if m not in sub.columns:
                 continue
             v = sub[m].to_numpy(dtype=float, na_value=np.nan)
             v = v[np.isfinite(v)]
             paper = figures.get(law, {}).get(m)
-            row = {"law": law, "metric": m, "cases": int(v.size), "paper": paper,
+            row = {"group": label, "law": law, "preset": preset, "metric": m,
+                   "cases": int(v.size), "paper": paper,
                    "paper_rank": (float(np.mean(v < paper)) if paper is not None and v.size
                                   else None)}
             for q in BAND_PERCENTILES:
@@ -228,9 +250,10 @@ def format_band(rows):
     if not rows:
         return "  no band: the results have no law column or no case ran"
     cols = " / ".join(f"{q} %" for q in BAND_PERCENTILES)
+    width = max(11, *(len(r["group"]) for r in rows))
     lines = [f"  predictive band ({cols} of the cases that ran) and the paper's experiment",
-             f"  {'law':<11s} {'metric':<30s} {'cases':>5s} {'p5':>9s} {'p50':>9s} {'p95':>9s}"
-             f" {'paper':>8s}  paper's place"]
+             f"  {'law':<{width}s} {'metric':<30s} {'cases':>5s} {'p5':>9s} {'p50':>9s} "
+             f"{'p95':>9s} {'paper':>8s}  paper's place"]
     for r in rows:
         unit = METRIC_UNITS.get(r["metric"], "")
         vals = " ".join("        -" if r[f"p{q}"] is None else f"{r[f'p{q}']:9.3g}"
@@ -243,16 +266,17 @@ def format_band(rows):
             inside = r["p5"] <= r["paper"] <= r["p95"]
             place = (f"{100 * rank:.0f} % of the cases below it, "
                      + ("inside the 5-95 % band" if inside else "OUTSIDE the 5-95 % band"))
-        lines.append(f"  {r['law']:<11s} {r['metric'] + ' [' + unit + ']':<30s} {r['cases']:5d} "
-                     f"{vals} {paper}  {place}")
+        lines.append(f"  {r['group']:<{width}s} {r['metric'] + ' [' + unit + ']':<30s} "
+                     f"{r['cases']:5d} {vals} {paper}  {place}")
     return "\n".join(lines)
 
 
 def plot_band(table, outdir, figures=None):
     """Draw the predictive band against the paper's figures: ``band.png`` in ``outdir``.
 
-    One panel per metric, logarithmic; per law, every case (dot), the 5-95 % band (bar) with
-    the median (line), and the paper's experimental figure (star).
+    One panel per metric, logarithmic; per law (and preset, as in :func:`band`), every case
+    (dot), the 5-95 % band (bar) with the median (line), and the paper's experimental figure
+    (star).
 
     Returns
     -------
@@ -265,7 +289,8 @@ def plot_band(table, outdir, figures=None):
 
     rows = band(table, figures)
     metrics = list(dict.fromkeys(r["metric"] for r in rows))
-    laws = list(dict.fromkeys(r["law"] for r in rows))
+    groups = {label: sub for label, _, _, sub in _band_groups(table)}
+    laws = list(dict.fromkeys(r["group"] for r in rows))
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(1, max(1, len(metrics)), figsize=(4.4 * max(1, len(metrics)), 3.8),
@@ -273,11 +298,10 @@ def plot_band(table, outdir, figures=None):
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for ax, m in zip(axes.flat, metrics, strict=False):
         for i, law in enumerate(laws):
-            r = next((r for r in rows if r["law"] == law and r["metric"] == m), None)
+            r = next((r for r in rows if r["group"] == law and r["metric"] == m), None)
             if r is None or not r["cases"]:
                 continue
-            sub = table[(table["law"] == law) & (table["status"] == "ok")]
-            v = sub[m].to_numpy(dtype=float, na_value=np.nan)
+            v = groups[law][m].to_numpy(dtype=float, na_value=np.nan)
             v = v[np.isfinite(v)]
             jitter = np.random.default_rng(0).uniform(-0.28, 0.28, v.size)
             ax.scatter(i + jitter, v, s=8, alpha=0.35, color=colours[i % len(colours)],
