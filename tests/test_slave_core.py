@@ -130,7 +130,8 @@ def test_a_closed_loop_of_slave_objects_is_bit_identical(config):
 def _bundled_runtimes():
     """The global namespaces of the slave runtimes (``fmi/slave.py``) bundled in the FMUs
     whose slaves are alive in this process, found from the slaves themselves (a build in
-    this process may have dropped their modules from ``sys.modules``)."""
+    this process may have dropped their modules from ``sys.modules``, and a slave made
+    afterwards then comes from a fresh import of its runtime)."""
     found = {}
     for obj in gc.get_objects():
         cls = type(obj)
@@ -140,9 +141,31 @@ def _bundled_runtimes():
         base = next((b for b in cls.__mro__ if b.__name__ == "TableSlave"), None)
         if base is not None and base is not slave_module.TableSlave:
             namespace = base.__init__.__globals__
-            if namespace.get("_slavec") is not None:
-                found[id(namespace)] = namespace
+            found[id(namespace)] = namespace
     return list(found.values())
+
+
+class _CompiledSwitch:
+    """Switch the compiled methods of the bundled runtimes on or off for the next slaves,
+    remembering each runtime's module to put it back."""
+
+    def __init__(self):
+        self.saved = {}  # id(namespace): (namespace, its _slavec)
+
+    def set(self, fast):
+        """Switch every runtime known and alive; return whether a runtime was new."""
+        new = False
+        for ns in _bundled_runtimes():
+            if id(ns) not in self.saved:
+                self.saved[id(ns)] = (ns, ns["_slavec"])
+                new = True
+        for ns, core in self.saved.values():
+            ns["_slavec"] = core if fast else None
+        return new
+
+    def cores(self):
+        """The compiled modules, one per loaded image (its file)."""
+        return list({c.__file__: c for _, c in self.saved.values() if c is not None}.values())
 
 
 @pytest.mark.parametrize("name", ["paper", "bench plant", "other laws"])
@@ -152,24 +175,24 @@ def test_the_fmus_give_the_same_run_with_and_without_the_compiled_path(fmu_dir, 
     config = dataclasses.replace(CONFIGS[name], stop_time=0.4)
     short = dataclasses.replace(config, stop_time=0.002)
     co_simulate(short, fmu_dir, coupling)  # loads the FMUs, makes the next run's slaves
-    runtimes = _bundled_runtimes()
-    assert len(runtimes) >= 3
-    saved = [ns["_slavec"] for ns in runtimes]
-    cores = list({id(core): core for core in saved}.values())
+    switch = _CompiledSwitch()
     runs = {}
     try:
         for fast in (True, False):
-            for ns, core in zip(runtimes, saved, strict=True):
-                ns["_slavec"] = core if fast else None
-            # a run resets its instances at its end: the next run's slaves are made there
-            co_simulate(short, fmu_dir, coupling)
-            before = sum(c.served() for c in cores)
+            # a run resets its instances at its end, where the next run's slaves are made;
+            # until no runtime is new (a slave made from a fresh import of its runtime)
+            for _ in range(3):
+                new = switch.set(fast)
+                co_simulate(short, fmu_dir, coupling)
+                if not new:
+                    break
+            assert len(switch.cores()) >= 3
+            before = sum(c.served() for c in switch.cores())
             runs[fast] = co_simulate(config, fmu_dir, coupling).data
-            served = sum(c.served() for c in cores) - before
+            served = sum(c.served() for c in switch.cores()) - before
             assert served == (3 * config.n_steps if fast else 0), fast
     finally:
-        for ns, core in zip(runtimes, saved, strict=True):
-            ns["_slavec"] = core
+        switch.set(True)
         co_simulate(short, fmu_dir, coupling)  # leave the cached instances compiled
     for field in runs[True].dtype.names:
         assert runs[True][field].tobytes() == runs[False][field].tobytes(), field
