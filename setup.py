@@ -49,16 +49,16 @@ def _extension(name, source, limited_api=False, depends=()):
                      extra_compile_args=COMPILE_ARGS, extra_link_args=["-s"])
 
 
-#: the ISO 6358 flow function, shared by the two plant twins
-ISO6358_H = "pneumo_fmu/model/_iso6358.h"
+#: what the two plant twins share: the ISO 6358 flow function, the end stops
+PLANT_COMMON_H = "pneumo_fmu/model/_plant_common.h"
 
 
 setup(
     ext_modules=[
         _extension("pneumo_fmu.model._plantc", "pneumo_fmu/model/_plantc.c", limited_api=True,
-                   depends=[ISO6358_H]),
+                   depends=[PLANT_COMMON_H]),
         _extension("pneumo_fmu.model._benchc", "pneumo_fmu/model/_benchc.c", limited_api=True,
-                   depends=[ISO6358_H]),
+                   depends=[PLANT_COMMON_H]),
         _extension("pneumo_fmu.model._controlc", "pneumo_fmu/model/_controlc.c"),
         _extension("pneumo_fmu.fmi._slavec", "pneumo_fmu/fmi/_slavec.c", limited_api=True),
         _extension("pneumo_fmu.engines._cosim", "pneumo_fmu/engines/_cosim.c"),

@@ -11,11 +11,10 @@
 #include <Python.h>
 #include <math.h>
 
-#include "_iso6358.h"
+#include "_plant_common.h"
 
 #define RHO0 1.185
 #define T0_ISO 293.15
-#define P_FLOOR 1.0
 #define MU_AIR 1.81e-5
 #define PI 3.141592653589793
 #define N_STATE 14
@@ -160,24 +159,6 @@ static void rhs(const double *x, double w_P, double w_N, const Constants *c, dou
     d[13] = c->droop != 0.0 ? (c->p_s - c->R_s * q_sup - x[13]) * c->inv_tau_s : 0.0;
 }
 
-static void project(double *x, const Constants *c)
-{
-    double y = x[0];
-    if (y > c->half) {
-        x[0] = c->half;
-        if (x[1] > 0.0)
-            x[1] = 0.0;
-    } else if (y < -c->half) {
-        x[0] = -c->half;
-        if (x[1] < 0.0)
-            x[1] = 0.0;
-    }
-    if (x[2] < P_FLOOR)
-        x[2] = P_FLOOR;
-    if (x[3] < P_FLOOR)
-        x[3] = P_FLOOR;
-}
-
 /* benchplant.integrate_segment_python */
 static void integrate(double *x, double w_P, double w_N, double span, const Constants *c,
                       double h_max)
@@ -201,7 +182,7 @@ static void integrate(double *x, double w_P, double w_N, double span, const Cons
         rhs(xs, w_P, w_N, c, k4);
         for (int i = 0; i < N_STATE; i++)
             x[i] = x[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
-        project(x, c);
+        project(x, c->half);
     }
     if (c->order2 == 0.0 && c->inv_tau == 0.0) {
         x[5] = w_P;

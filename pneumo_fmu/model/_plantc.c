@@ -14,11 +14,10 @@
 #include <math.h>
 #include <string.h>
 
-#include "_iso6358.h"
+#include "_plant_common.h"
 
 #define RHO0 1.185
 #define T0_ISO 293.15
-#define P_FLOOR 1.0
 #define MAX_COEF 16
 #define N_STATE 8
 
@@ -113,24 +112,6 @@ static void spool_at(const Spool *sp, double t, double *sP, double *sN)
     *sN = sp->uN + (sp->xN0 - sp->uN) * e;
 }
 
-static void project(double *x, const Constants *c)
-{
-    double y = x[0];
-    if (y > c->half) {
-        x[0] = c->half;
-        if (x[1] > 0.0)
-            x[1] = 0.0;
-    } else if (y < -c->half) {
-        x[0] = -c->half;
-        if (x[1] < 0.0)
-            x[1] = 0.0;
-    }
-    if (x[2] < P_FLOOR)
-        x[2] = P_FLOOR;
-    if (x[3] < P_FLOOR)
-        x[3] = P_FLOOR;
-}
-
 static void rk4(double *x, const Spool *sp, double t, double h, const Constants *c)
 {
     double sP1, sN1, sP2, sN2, sP4, sN4;
@@ -164,7 +145,7 @@ static void rk4(double *x, const Spool *sp, double t, double h, const Constants 
         int j = map[i];
         x[j] = x[j] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
     }
-    project(x, c);
+    project(x, c->half);
 }
 
 static int zero_crossing(double x0, double u, double tau, double dt, double *t)

@@ -72,7 +72,14 @@ from .params import (
     SensorParameters,
     check_range,
 )
-from .plant import DT_MAX, H_MAX, P_FLOOR, Plant, SensorChain, equilibrium_p_N
+from .plant import (
+    DT_MAX,
+    H_MAX,
+    Plant,
+    SensorChain,
+    _project,
+    equilibrium_p_N,
+)
 from .valve import flow_factor
 
 try:  # the compiled twin of integrate_segment_python (optional: built with the package)
@@ -299,24 +306,6 @@ def bench_rhs(x, w_P, w_N, c):
     q_sup = sup_P + sup_N
     dp_sup = (c.p_s - c.R_s * q_sup - x[13]) * c.inv_tau_s if c.droop else 0.0
     return [v, acc, dp_P, dp_N, q_sup, ds_P, ds_N, dv_f, dw_P, dw_N, dT_P, dT_N, dz, dp_sup]
-
-
-def _project(x, c):
-    """End stops and pressure floors, in place."""
-    y = x[0]
-    if y > c.half:
-        x[0] = c.half
-        if x[1] > 0.0:
-            x[1] = 0.0
-    elif y < -c.half:
-        x[0] = -c.half
-        if x[1] < 0.0:
-            x[1] = 0.0
-    if x[2] < P_FLOOR:
-        x[2] = P_FLOOR
-    if x[3] < P_FLOOR:
-        x[3] = P_FLOOR
-    return x
 
 
 def integrate_segment(x, w_P, w_N, span, c, h_max=H_MAX):
