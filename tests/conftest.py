@@ -1,6 +1,30 @@
 import contextlib
 
+import numpy as np
 import pytest
+
+try:
+    import libcosimpy.CosimExecution  # noqa: F401
+
+    LIBCOSIM_ERROR = None
+except (ImportError, OSError) as exc:  # the optional extra is missing or does not load
+    LIBCOSIM_ERROR = f"libcosimpy cannot be imported ({exc}); pip install 'libcosimpy==0.0.6'"
+
+#: for the tests that run libcosim (``from conftest import needs_libcosim``)
+needs_libcosim = pytest.mark.skipif(LIBCOSIM_ERROR is not None, reason=str(LIBCOSIM_ERROR))
+
+#: The must-show bound of two engines' runs: per signal, max |a - b| / max |b|.
+REL_TOL = 1e-9
+
+
+def relative_errors(a, b):
+    """Per column of ``b``: max |a - b| / max |b| (the absolute difference if b is all zero)."""
+    out = {}
+    for name in b.dtype.names:
+        scale = float(np.max(np.abs(b[name])))
+        diff = float(np.max(np.abs(a[name] - b[name])))
+        out[name] = diff / scale if scale > 0 else diff
+    return out
 
 
 @pytest.fixture(scope="session")

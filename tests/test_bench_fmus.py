@@ -5,8 +5,8 @@ the committed reference results."""
 import dataclasses
 import re
 
-import numpy as np
 import pytest
+from conftest import REL_TOL, needs_libcosim, relative_errors
 
 from pneumo_fmu.engines.master import CoSimulationError, FmuInstance, co_simulate
 from pneumo_fmu.engines.monolithic import simulate_reference
@@ -22,28 +22,6 @@ from pneumo_fmu.fmi.validation import (
 from pneumo_fmu.model.config import SimulationConfig
 from pneumo_fmu.model.params import BENCH_EFFECTS
 from pneumo_fmu.results import read_csv
-
-try:
-    import libcosimpy.CosimExecution  # noqa: F401
-
-    LIBCOSIM_ERROR = None
-except (ImportError, OSError) as exc:
-    LIBCOSIM_ERROR = f"libcosimpy cannot be imported ({exc}); pip install 'libcosimpy==0.0.6'"
-
-needs_libcosim = pytest.mark.skipif(LIBCOSIM_ERROR is not None, reason=str(LIBCOSIM_ERROR))
-
-#: The must-show bound: per signal, max |a - b| / max |b|.
-REL_TOL = 1e-9
-
-
-def relative_errors(a, b):
-    """Per column of ``b``: max |a - b| / max |b| (the absolute difference if b is all zero)."""
-    out = {}
-    for name in b.dtype.names:
-        scale = float(np.max(np.abs(b[name])))
-        diff = float(np.max(np.abs(a[name] - b[name])))
-        out[name] = diff / scale if scale > 0 else diff
-    return out
 
 
 def _assert_same_run(a, b):

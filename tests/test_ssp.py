@@ -7,6 +7,7 @@ from contextlib import ExitStack
 
 import numpy as np
 import pytest
+from conftest import REL_TOL, needs_libcosim, relative_errors
 
 from pneumo_fmu.engines.master import CoSimulationError, FmuInstance, co_simulate
 from pneumo_fmu.fmi.interface import (
@@ -27,28 +28,6 @@ from pneumo_fmu.fmi.ssp import (
 )
 from pneumo_fmu.model.config import RESULT_FIELDS, SimulationConfig, result_dtype
 from pneumo_fmu.model.params import ControllerGains
-
-try:
-    import libcosimpy.CosimExecution  # noqa: F401
-
-    LIBCOSIM_ERROR = None
-except (ImportError, OSError) as exc:  # the optional extra is missing or does not load
-    LIBCOSIM_ERROR = f"libcosimpy cannot be imported ({exc}); pip install 'libcosimpy==0.0.6'"
-
-needs_libcosim = pytest.mark.skipif(LIBCOSIM_ERROR is not None, reason=str(LIBCOSIM_ERROR))
-
-#: The must-show bound: per signal, max |libcosim - master| / max |master|.
-REL_TOL = 1e-9
-
-
-def relative_errors(a, b):
-    """Per column of ``b``: max |a - b| / max |b| (the absolute difference if b is all zero)."""
-    out = {}
-    for name in b.dtype.names:
-        scale = float(np.max(np.abs(b[name])))
-        diff = float(np.max(np.abs(a[name] - b[name])))
-        out[name] = diff / scale if scale > 0 else diff
-    return out
 
 
 @pytest.fixture(scope="module")
