@@ -161,3 +161,63 @@ def test_disturbance_scenario_applies_the_load_step_and_reports_the_deflection()
 def test_bad_options_are_refused_clearly(bad):
     with pytest.raises(ValueError, match="is not one of"):
         preset_config("continuous", **bad)
+
+
+def _window_run(gains, n_rest=50, n_move=400):
+    """Outputs of the continuous law with the observer over a rest then a move."""
+    ctrl = SlidingModeController("super-twisting", gains, Ts=1e-3, observer="high-gain")
+    meas = (-0.125, 0.0, 3e5, 3.3e5)
+    out = []
+    for k in range(n_rest + n_move):
+        v_d = 0.0 if k < n_rest else 0.05
+        out.append(ctrl.step(meas, (-0.125, v_d, 0.0, 0.0, 3e5, 0.0)))
+    return out, ctrl
+
+
+def test_start_of_motion_window_changes_the_gains_for_its_length_only():
+    preset = PRESETS["continuous"].controller_gains()
+    assert preset.start_window == 0.25
+    off, _ = _window_run(preset.replace(start_window=0.0))
+    on, ctrl = _window_run(preset)
+    # identical up to the first sample of the move (sample 50), different from there
+    assert on[:50] == off[:50] and on[50] != off[50]
+    # a window whose gains are the rest's changes nothing, bit for bit
+    same = preset.replace(obs_omega_start=preset.obs_omega, L_y_start=preset.L_y)
+    assert _window_run(same)[0] == off
+    # the clock: 399 samples after the start, 0.399 s (to rounding), kept in the state
+    state = ctrl.get_state()
+    assert state["since_start"] == pytest.approx(0.399, abs=1e-9)
+    other = SlidingModeController("super-twisting", preset, Ts=1e-3, observer="high-gain")
+    other.set_state(state)
+    meas, ref = (-0.125, 0.0, 3e5, 3.3e5), (-0.125, 0.05, 0.0, 0.0, 3e5, 0.0)
+    assert other.step(meas, ref) == ctrl.step(meas, ref)
+
+
+@pytest.mark.parametrize("name", ["start_window", "obs_omega_start", "L_y_start"])
+def test_start_of_motion_window_gains_are_checked(name):
+    with pytest.raises(ValueError, match=name):
+        ControllerGains(**{name: -1.0})
+
+
+def test_window_samples_are_counted_not_rounded():
+    """A window of 0.25 s at 1 ms holds 250 samples: the observer's bandwidth differs from
+    the rest's on samples 0..249 after the start and on no other."""
+    preset = PRESETS["continuous"].controller_gains()
+    ctrl = SlidingModeController("super-twisting", preset, Ts=1e-3, observer="high-gain")
+    flags = []
+    for k in range(400):
+        flags.append(ctrl._motion_clock(0.0 if k < 10 else 0.05, 1e-3)[1])
+    assert sum(flags) == 250 and flags.index(True) == 10 and not any(flags[260:])
+
+
+def test_continuous_preset_with_twice_the_coulomb_friction():
+    """The robustness row: Coulomb friction doubled (60 N) on the realistic plant with the
+    controller on its nominal model, within 0.5 mm; the start-of-motion window is what
+    brings it there."""
+    from pneumo_fmu.model.params import REALISTIC_EFFECTS
+
+    effects = REALISTIC_EFFECTS.replace(F_c=2 * REALISTIC_EFFECTS.F_c)
+    config = preset_config("continuous", effects=effects)
+    without = preset_config("continuous", effects=effects, gains={"start_window": 0.0})
+    assert simulate_reference(config).metrics["max_pos_error_mm"] <= 0.5
+    assert simulate_reference(without).metrics["max_pos_error_mm"] > 1.0

@@ -2,6 +2,7 @@
 and the air floor of a leaking three-way valve (issue: continuous valve commands and
 the air the second degree of freedom can save, second part)."""
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -143,19 +144,20 @@ def test_the_observers_restart_at_each_start_of_motion_and_its_state():
 
 
 @pytest.mark.parametrize("draw", [51, 191])
-def test_the_observers_restart_brings_failing_uncertain_benches_within_3_mm(draw):
-    """Two draws of the bench-uncertainty sweep that the preset continuous fails at the start
-    of the retraction (stiction held by d^ at rest, reversed by the move) and that the
-    restart and the 35 N feedforward of examples/bench-uncertainty-continuous-reset.toml
-    bring within the paper's 3 mm."""
+def test_the_start_of_motion_window_brings_failing_uncertain_benches_within_3_mm(draw):
+    """Two draws of the bench-uncertainty sweep that the preset continuous failed at the start
+    of the retraction before it had its start-of-motion window (stiction held at rest,
+    reversed by the move, and an observer too slow to follow it), and that the window brings
+    within the paper's 3 mm; the restart example keeps the same draws and its own gains."""
     from pneumo_fmu.studies.sweep_spec import case_config, expand_cases, load_spec
 
     base = load_spec(EXAMPLES / "bench-uncertainty-continuous.toml")
     reset = load_spec(EXAMPLES / "bench-uncertainty-continuous-reset.toml")
     assert reset.random == base.random and reset.samples == base.samples
-    runs = []
-    for spec in (base, reset):
-        config, _ = case_config(expand_cases(spec).cases[draw].inputs)
-        runs.append(simulate_reference(config).metrics["max_pos_error_mm"])
+    config, _ = case_config(expand_cases(reset).cases[draw].inputs)
     assert config.gains == PRESETS["continuous"].controller_gains(obs_reset=1.0, obs_F_ff=35.0)
+    config, _ = case_config(expand_cases(base).cases[draw].inputs)
+    assert config.gains.start_window > 0.0
+    without = dataclasses.replace(config, gains=config.gains.replace(start_window=0.0))
+    runs = [simulate_reference(c).metrics["max_pos_error_mm"] for c in (without, config)]
     assert runs[0] > 3.3 and runs[1] < 2.2

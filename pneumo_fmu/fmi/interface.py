@@ -325,6 +325,13 @@ _NEW_GAIN_ROWS = (
     ("obs_v_ff", "obs_v_ff", "m/s", "Velocity scale of the observer's friction feedforward"),
     ("obs_reset", "obs_reset", "1", "1 = the observer's unmodelled acceleration restarts from 0 "
      "at each start of motion of the reference, 0 = never"),
+    ("start_window", "start_window", "s", "Start-of-motion window: for this long after each "
+     "start of motion of the reference the observer runs at obs_omega_start and the continuous "
+     "position law at L_y_start (0: none)"),
+    ("obs_omega_start", "obs_omega_start", "rad/s", "Observer bandwidth in the start-of-motion "
+     "window (0: obs_omega)"),
+    ("L_y_start", "L_y_start", "m/s4", "L_y of the continuous position law in the "
+     "start-of-motion window (0: L_y)"),
 )
 
 CONTROLLER_VARIABLES = (

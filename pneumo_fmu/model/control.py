@@ -892,8 +892,10 @@ class SlidingModeController:
         self.differentiator = differentiator
         self.observer = observer
         self.st_gains = super_twisting_gains(self.gains.L_p, self.gains.st_margin)
-        #: gains of the continuous position law (None for the paper's laws)
+        #: gains of the continuous position law (None for the paper's laws), and those of
+        #: its start-of-motion window (from L_y_start)
         self.position_gains = _position_gains(law, self.gains)
+        self.start_gains = _start_gains(law, self.gains, self.position_gains)
         #: True when every option is the paper's (the default)
         self.paper = (pressure_law == "smc" and discretization == "explicit"
                       and not equivalent_control and differentiator == "difference")
@@ -937,6 +939,8 @@ class SlidingModeController:
         self.x_obs = None
         #: desired velocity of the previous sample [m/s] (the observer's start of motion)
         self.v_d_prev = 0.0
+        #: time since the last start of motion [s] (None before the first)
+        self.since_start = None
 
     def get_state(self):
         """Internal state as JSON-serialisable plain data."""
@@ -950,6 +954,7 @@ class SlidingModeController:
             "eta": float(self.eta),
             "x_obs": None if self.x_obs is None else [float(v) for v in self.x_obs],
             "v_d_prev": float(self.v_d_prev),
+            "since_start": None if self.since_start is None else float(self.since_start),
         }
 
     def set_state(self, state):
@@ -964,6 +969,8 @@ class SlidingModeController:
         x_obs = state.get("x_obs")
         x_obs = None if x_obs is None else [float(v) for v in x_obs]
         v_d_prev = float(state.get("v_d_prev", 0.0))
+        since_start = state.get("since_start")
+        since_start = None if since_start is None else float(since_start)
         if len(outputs) != 6 or len(z_diff) != int(self.gains.diff_order) + 1:
             raise ValueError("controller state: wrong number of outputs or differentiator "
                              "estimates")
@@ -971,7 +978,7 @@ class SlidingModeController:
             raise ValueError("controller state: wrong number of observer states")
         self.v_prev, self.a_est, self.started, self.outputs = v_prev, a_est, started, outputs
         self.z_st, self.z_diff, self.eta, self.x_obs = z_st, z_diff, eta, x_obs
-        self.v_d_prev = v_d_prev
+        self.v_d_prev, self.since_start = v_d_prev, since_start
 
     def set_gains(self, gains):
         """Use other gains from the next sample on (tunable gains); the state is kept.
@@ -989,9 +996,10 @@ class SlidingModeController:
             raise ValueError(f"parameter diff_order = {gains.diff_order!r} cannot change "
                              f"while running (it is {self.gains.diff_order!r})")
         position_gains = _position_gains(self.law, gains)
+        start_gains = _start_gains(self.law, gains, position_gains)
         self.st_gains = super_twisting_gains(gains.L_p, gains.st_margin)
         self.gains = gains
-        self.position_gains = position_gains
+        self.position_gains, self.start_gains = position_gains, start_gains
         self.native = self._compiled()
 
     def _estimate_acceleration(self, y, v, p_P, p_N, dt):
@@ -1052,13 +1060,16 @@ class SlidingModeController:
         a = self._estimate_acceleration(y, v, p_P, p_N, h)
         if self.differentiator == "levant":
             v = self.v_est  # the differentiator's z_0: the velocity, filtered
+        in_window = False
+        if self.observer != "none" or self.position_gains is not None:
+            start, in_window = self._motion_clock(ref[1], h)
         if self.observer != "none":
-            y, v, p_P, p_N, a = self._observe(meas, h, ref[1])
+            y, v, p_P, p_N, a = self._observe(meas, h, ref[1], start, in_window)
         lam = g.lambda_
         s1 = lam * (y - ref[0]) + (v - ref[1])
         s1_dot = lam * (v - ref[1]) + (a - ref[2])
         s2 = p_P - ref[4]
-        w1, w2, z_next = self.switching_parts(s1, s1_dot, s2, h)
+        w1, w2, z_next = self.switching_parts(s1, s1_dot, s2, h, in_window)
         if self.equivalent_control:
             w1 -= alpha_term(y, v, p_P, p_N, cm)
             w2 -= Phi_term(y, p_P, cm)
@@ -1076,16 +1087,18 @@ class SlidingModeController:
         self.outputs = (u_P, u_N, s1, s1_dot, s2, a)
         return self.outputs
 
-    def switching_parts(self, s1, s1_dot, s2, h):
+    def switching_parts(self, s1, s1_dot, s2, h, in_window=False):
         """Switching parts ``(w1 [m/s3], w2 [Pa/s], z_next [Pa/s])`` of the selected laws.
 
         Pure in the controller's state: ``z_next`` is the super-twisting integral term for
-        the next sample (unchanged with the first-order pressure law).
+        the next sample (unchanged with the first-order pressure law). ``in_window``: the
+        sample is in the start-of-motion window, where a continuous position law takes the
+        gains of ``L_y_start``.
         """
         g = self.gains
         implicit = self.discretization == "implicit"
         if self.position_gains is not None:
-            w1 = self._continuous_position(s1, s1_dot, h, implicit)
+            w1 = self._continuous_position(s1, s1_dot, h, implicit, in_window)
         elif self.law == "twisting":
             w1 = (implicit_twisting(s1, s1_dot, g.lambda_m, g.lambda_M, h) if implicit
                   else twisting(s1, s1_dot, g.lambda_m, g.lambda_M))
@@ -1104,28 +1117,42 @@ class SlidingModeController:
                 w2, z_next = super_twisting(s2, self.z_st, k1s, k2s, h)
         return w1, w2, z_next
 
-    def _observe(self, meas, h, v_d):
+    def _motion_clock(self, v_d, h):
+        """``(start, in_window)`` at this sample: a start of motion (v_d leaves 0), and
+        whether the sample lies in the start-of-motion window of ``gains.start_window``."""
+        start = self.v_d_prev == 0.0 and v_d != 0.0
+        self.v_d_prev = v_d
+        if start:
+            self.since_start = 0.0
+        elif self.since_start is not None:
+            self.since_start += h
+        # half a sample of slack: a window of n periods holds n samples whatever the rounding
+        in_window = (self.since_start is not None
+                     and self.since_start + 0.5 * h < self.gains.start_window)
+        return start, in_window
+
+    def _observe(self, meas, h, v_d, start=False, in_window=False):
         """Estimates ``(y, v, p_P, p_N, a)`` of the model observer at this sample."""
         cm, g = self.model, self.gains
+        omega = g.obs_omega_start if in_window and g.obs_omega_start > 0.0 else g.obs_omega
         if self.x_obs is None:
             self.x_obs = [meas[0], 0.0, 0.0, meas[2], meas[3]]
         else:
-            if g.obs_reset and self.v_d_prev == 0.0 and v_d != 0.0:
+            if g.obs_reset and start:
                 # start of motion: the stiction that d^ held at rest reverses with the motion
                 self.x_obs[2] = 0.0
             self.x_obs = model_observer(self.x_obs, meas, self.outputs[:2], h, cm,
-                                        g.obs_omega, g.obs_lp, g.obs_F_c, g.obs_v_c,
+                                        omega, g.obs_lp, g.obs_F_c, g.obs_v_c,
                                         g.obs_F_ff, v_d, g.obs_v_ff)
-        self.v_d_prev = v_d
         y, v, d, p_P, p_N = self.x_obs
         a = (cm.S_P * p_P - cm.S_N * p_N - cm.b * v - cm.F_ext) / cm.M + d
         if g.obs_F_c > 0.0 or g.obs_F_ff > 0.0:
             a -= observer_friction(v, v_d, g.obs_F_c, g.obs_F_ff, g.obs_v_c, g.obs_v_ff) / cm.M
         return y, v, p_P, p_N, a
 
-    def _continuous_position(self, s1, s1_dot, h, implicit):
+    def _continuous_position(self, s1, s1_dot, h, implicit, in_window=False):
         """v1 of a continuous position law; keeps its integral term's next value."""
-        k = self.position_gains
+        k = self.start_gains if in_window else self.position_gains
         if self.law == "continuous-twisting":
             w1, self._eta_next = continuous_twisting(s1, s1_dot, self.eta, k, h)
         elif self.law == "discontinuous-integral":
@@ -1154,6 +1181,14 @@ def _position_gains(law, gains):
     if law == "super-twisting":
         return super_twisting_gains(gains.L_y, gains.st_margin)
     return None
+
+
+def _start_gains(law, gains, position_gains):
+    """Gains of a continuous position law in the start-of-motion window (from
+    ``gains.L_y_start``; ``position_gains`` where it is 0 or the law is the paper's)."""
+    if position_gains is None or gains.L_y_start <= 0.0:
+        return position_gains
+    return _position_gains(law, gains.replace(L_y=gains.L_y_start))
 
 
 def _check_option(what, value, table):

@@ -410,6 +410,16 @@ class ControllerGains(_Validated):
         1: the observer's estimate d^ of the unmodelled acceleration restarts from 0 at each
         start of motion (the first sample where the desired velocity leaves 0), where a
         friction with stiction, which d^ held at rest, reverses; 0: never (default) [-].
+    start_window : float
+        Length of the start-of-motion window [s]: for that long after each start of motion
+        (the first sample where the desired velocity leaves 0) the observer runs at
+        obs_omega_start and the continuous position law takes its gains from L_y_start
+        (0: no window, default). The friction turns from static to sliding there, a step
+        of unmodelled force that the bandwidth of the rest of the motion follows slowly.
+    obs_omega_start : float
+        Observer bandwidth inside that window [rad/s] (0: obs_omega).
+    L_y_start : float
+        L_y of the continuous position law inside that window [m/s4] (0: L_y).
     """
 
     lambda_: float = 20.0
@@ -433,6 +443,9 @@ class ControllerGains(_Validated):
     obs_F_ff: float = 0.0
     obs_v_ff: float = 0.01
     obs_reset: float = 0.0
+    start_window: float = 0.0
+    obs_omega_start: float = 0.0
+    L_y_start: float = 0.0
 
     def __post_init__(self):
         for name in ("lambda_", "lambda_m", "lambda_M", "alpha", "k"):
@@ -454,6 +467,9 @@ class ControllerGains(_Validated):
         check_range("obs_v_ff", self.obs_v_ff, 0.0)
         if self.obs_reset not in (0.0, 1.0):
             raise ValueError(f"parameter obs_reset = {self.obs_reset!r} is not 0 or 1")
+        check_range("start_window", self.start_window, 0.0, low_open=False)
+        check_range("obs_omega_start", self.obs_omega_start, 0.0, low_open=False)
+        check_range("L_y_start", self.L_y_start, 0.0, low_open=False)
         if self.diff_order != int(self.diff_order):
             raise ValueError(f"parameter diff_order = {self.diff_order!r} is not an integer in "
                              "[1, 5]")
