@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from pneumo_fmu.engines.monolithic import simulate_reference
-from pneumo_fmu.model.params import BenchParameters
+from pneumo_fmu.model.params import BENCH_EFFECTS, BenchParameters
 from pneumo_fmu.studies.sweep_spec import case_config, expand_cases, load_spec
 
 SPEC = Path(__file__).resolve().parent.parent / "examples" / "bench-uncertainty-continuous.toml"
@@ -64,6 +64,24 @@ CONFIGURATIONS = (
     ("paper: prescribed", {"preset": "paper", "law": "prescribed"}, {}),
     ("low-chattering", {"preset": "low-chattering"}, {}),
 )
+
+
+#: Groups of bench effects returned to the ``bench`` preset's values for the draws none keeps.
+GROUPS = {
+    "lines": ("line_L", "line_d", "h_wall"),
+    "friction": ("F_s", "F_C", "v_s", "sigma0", "sigma1", "sigma2"),
+    "valves": ("f_spool", "zeta_spool", "hysteresis", "gain_P", "gain_N", "b_cr_P", "b_cr_N",
+               "offset_P", "offset_N"),
+}
+
+
+def _restored(inputs, groups):
+    """The case's inputs with the effects of ``groups`` at the bench preset's values."""
+    out = dict(inputs)
+    for group in groups:
+        for name in GROUPS[group]:
+            out[f"bench_effects.{name}"] = getattr(BENCH_EFFECTS, name)
+    return out
 
 
 def _cases():
@@ -121,6 +139,13 @@ def main(argv=None):
         print(f"draws none keeps within {BOUND_MM:g} mm: lines {line[out].min():.2f}-"
               f"{line[out].max():.2f} m long (range 0.5-3.0 m), "
               f"{int(np.sum(light[out]))} of {int(out.sum())} with a light presliding mode")
+        print("those draws under the preset, with effects returned to the bench preset's values:")
+        with multiprocessing.Pool(args.workers) as pool:
+            for groups in (("lines",), ("friction",), ("valves",), ("lines", "friction")):
+                jobs = [(_restored(cases[i], groups), {}, {}) for i in np.flatnonzero(out)]
+                e = np.array(pool.map(_max_error, jobs))
+                print(f"  {' and '.join(groups):20s} {int(np.sum(e <= BOUND_MM)):3d} of "
+                      f"{int(out.sum())} within {BOUND_MM:g} mm")
     print(json.dumps({"labels": [c[0].strip() for c in configs],
                       "within_percent": [float(100 * np.mean(e <= BOUND_MM)) for e in errors],
                       "best_within_percent": float(100 * np.mean(best <= BOUND_MM))}))
