@@ -1,6 +1,7 @@
 """PneumaticServo.fmu (the closed loop as one FMU), reproducible builds, what each FMU bundles."""
 
 import hashlib
+import json
 import shutil
 import subprocess
 import sys
@@ -158,3 +159,38 @@ def test_the_compiled_core_is_stripped_and_carries_no_build_path():
                                   text=True, check=True).stdout
         assert ".debug_" not in sections and ".symtab" not in sections
     assert Path(cores[0]).stat().st_size < 100_000
+
+
+def test_a_build_leaves_the_modules_of_a_loaded_fmu_of_the_same_content(tmp_path):
+    """A build imports its staged copy under the names of the bundle it makes; an FMU of the
+    same content loaded in this process holds its modules under those names, and the build
+    leaves them as they were instead of dropping them (a slave made later by that FMU would
+    otherwise come from a fresh import of its runtime)."""
+    import importlib
+
+    from pneumo_fmu.fmi.build import MANIFEST, build_fmu
+
+    fmu = build_fmu("ReferenceTrajectory", tmp_path / "first")
+    with zipfile.ZipFile(fmu) as z:
+        info = json.loads(z.read(MANIFEST))
+        z.extractall(tmp_path / "unzipped")
+    prefixes = (info["slave_module"], info["bundle"])
+
+    def held():
+        return {m: sys.modules[m] for m in sys.modules if m.split(".")[0] in prefixes}
+
+    assert not held()  # a build alone leaves nothing behind
+    resources = str(tmp_path / "unzipped" / "resources")
+    sys.path.insert(0, resources)  # as the FMU's runtime imports its slave module
+    try:
+        importlib.import_module(info["slave_module"])
+        loaded = held()
+        assert info["slave_module"] in loaded and any("." in m for m in loaded)
+        build_fmu("ReferenceTrajectory", tmp_path / "second")
+        after = held()
+        assert after.keys() == loaded.keys()
+        assert all(after[m] is loaded[m] for m in loaded)
+    finally:
+        sys.path.remove(resources)
+        for m in held():
+            del sys.modules[m]

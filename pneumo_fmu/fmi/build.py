@@ -586,6 +586,10 @@ def build_fmu(name, out_dir, fmi=2):
     module = f"{name}_{digest}"
     bundle = f"pneumo_fmu_{name}_{digest}"
     staging = Path(tempfile.mkdtemp(prefix=f"pneumo_fmu_build_{name}_"))
+    # an FMU of this content may be loaded in this process already, its modules under the
+    # same names: put back what was there before the builder imported the staged copy
+    loaded = {mod: sys.modules[mod] for mod in list(sys.modules)
+              if mod.split(".")[0] in (module, bundle)}
     try:
         staged = staging / f"{module}.py"
         text = script.read_text() if source is None else source
@@ -638,6 +642,7 @@ def build_fmu(name, out_dir, fmi=2):
         for mod in list(sys.modules):
             if mod.split(".")[0] in (module, bundle):
                 del sys.modules[mod]
+        sys.modules.update(loaded)
         shutil.rmtree(staging, ignore_errors=True)
 
 
