@@ -179,7 +179,7 @@ def test_a_build_leaves_the_modules_of_a_loaded_fmu_of_the_same_content(tmp_path
     def held():
         return {m: sys.modules[m] for m in sys.modules if m.split(".")[0] in prefixes}
 
-    assert not held()  # a build alone leaves nothing behind
+    before = held()  # an earlier test of the session may have loaded this FMU already
     resources = str(tmp_path / "unzipped" / "resources")
     sys.path.insert(0, resources)  # as the FMU's runtime imports its slave module
     try:
@@ -194,3 +194,4 @@ def test_a_build_leaves_the_modules_of_a_loaded_fmu_of_the_same_content(tmp_path
         sys.path.remove(resources)
         for m in held():
             del sys.modules[m]
+        sys.modules.update(before)
