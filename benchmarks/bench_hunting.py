@@ -16,7 +16,8 @@ from __future__ import annotations
 import sys
 
 #: ``continuous`` with the observer's friction on its velocity estimate (its earlier gains).
-ON_ESTIMATE = {"obs_F_c": 30.0, "obs_F_ff": 0.0, "L_y": 300.0}
+ON_ESTIMATE = {"obs_F_c": 30.0, "obs_F_ff": 0.0, "L_y": 300.0, "start_window": 0.0,
+               "obs_delay": 0}
 
 RUNS = (("paper's twisting", "paper", {}),
         ("continuous, friction on the estimate v^", "continuous", ON_ESTIMATE),

@@ -244,8 +244,9 @@ def _config_from_args(args):
     changes = _plant_changes(args.plant_param or (), args.plant)
     bench = BenchParameters().replace(**changes["plant"])
     gains = {_GAIN_ALIASES.get(k, k): v for k, v in (args.gain or ())}
-    if float(gains.get("diff_order", 0)).is_integer() and "diff_order" in gains:
-        gains["diff_order"] = int(gains["diff_order"])  # a non-integer is refused by the gains
+    for name in ("diff_order", "obs_delay"):  # the integer gains
+        if name in gains and float(gains[name]).is_integer():
+            gains[name] = int(gains[name])  # a non-integer is refused by the gains
     effects0, sensors0 = effects_for(args.plant)
     effects = effects0.replace(**changes["effects"]) if changes["effects"] else None
     bench_effects = (BENCH_EFFECTS.replace(**changes["bench_effects"])

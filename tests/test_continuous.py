@@ -221,3 +221,40 @@ def test_continuous_preset_with_twice_the_coulomb_friction():
     without = preset_config("continuous", effects=effects, gains={"start_window": 0.0})
     assert simulate_reference(config).metrics["max_pos_error_mm"] <= 0.5
     assert simulate_reference(without).metrics["max_pos_error_mm"] > 1.0
+
+
+def test_observer_input_delay_holds_the_inputs_back_by_its_samples():
+    """With obs_delay = n the observer's prediction is driven by the input issued n samples
+    before the one a delay-free observer uses; the pending inputs are part of the state."""
+    from pneumo_fmu.model.control import model_observer
+
+    gains = PRESETS["continuous"].controller_gains()
+    assert gains.obs_delay == 3
+    ctrl = SlidingModeController("super-twisting", gains, Ts=1e-3, observer="high-gain")
+    meas, ref = (-0.125, 0.0, 3e5, 3.3e5), (-0.124, 0.0, 0.0, 0.0, 3.1e5, 0.0)
+    issued, states = [], []
+    for _ in range(12):
+        states.append(None if ctrl.x_obs is None else list(ctrl.x_obs))
+        issued.append(ctrl.outputs[:2])
+        ctrl.step(meas, ref)
+    # sample 10 predicted the last period with the input issued at sample 10 - 1 - 3
+    g, cm = ctrl.gains, ctrl.model
+    expected = model_observer(states[10], meas, issued[10 - 3], 1e-3, cm, g.obs_omega, g.obs_lp,
+                              g.obs_F_c, g.obs_v_c, g.obs_F_ff, 0.0, g.obs_v_ff)
+    at_once = model_observer(states[10], meas, issued[10], 1e-3, cm, g.obs_omega, g.obs_lp,
+                             g.obs_F_c, g.obs_v_c, g.obs_F_ff, 0.0, g.obs_v_ff)
+    assert expected[3:] != at_once[3:]  # the inputs differ enough to tell them apart
+    other = SlidingModeController("super-twisting", gains, Ts=1e-3, observer="high-gain")
+    other.set_state({**ctrl.get_state(), "x_obs": states[10],
+                     "u_pending": [list(u) for u in issued[7:10]],
+                     "outputs": [*issued[10], 0.0, 0.0, 0.0, 0.0]})
+    assert list(other._observe(meas, 1e-3, 0.0)[2:4]) == expected[3:5]
+    assert other.u_pending == [issued[8], issued[9], issued[10]]
+    assert len(ctrl.get_state()["u_pending"]) == 3 and any(u != (0.0, 0.0) for u in issued)
+    with pytest.raises(ValueError, match="pending inputs"):
+        other.set_state({**ctrl.get_state(), "u_pending": []})
+    with pytest.raises(ValueError, match="obs_delay"):
+        ctrl.set_gains(gains.replace(obs_delay=2))
+    for bad in (-1, 51, 1.5):
+        with pytest.raises(ValueError, match="obs_delay"):
+            ControllerGains(obs_delay=bad)

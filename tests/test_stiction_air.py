@@ -17,8 +17,12 @@ from pneumo_fmu.model.reference import TrajectoryParameters
 from pneumo_fmu.model.valve import iso6358_flow, iso6358_flow_array
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-#: The preset continuous's gains before the feedforward: the observer's friction on its estimate.
-ON_ESTIMATE = {"obs_F_c": 30.0, "obs_F_ff": 0.0, "L_y": 300.0}
+#: The preset continuous's first version: the observer's friction on its estimate (no
+#: feedforward, no start-of-motion window, no input delay).
+ON_ESTIMATE = {"obs_F_c": 30.0, "obs_F_ff": 0.0, "L_y": 300.0, "start_window": 0.0,
+               "obs_delay": 0}
+#: Its second version: the feedforward, before the window and the input delay.
+FEEDFORWARD = {"L_y": 100.0, "start_window": 0.0, "obs_delay": 0}
 
 
 def test_friction_feedforward_follows_the_desired_velocity_only():
@@ -33,8 +37,9 @@ def test_friction_feedforward_follows_the_desired_velocity_only():
 
 
 def test_the_friction_sign_from_the_reference_removes_the_start_of_motion_error():
-    """The preset continuous against its gains with the friction on the estimate instead."""
-    ff = simulate_reference(preset_config("continuous")).metrics
+    """The preset's second version (the feedforward) against its first (the friction on the
+    estimate), all else equal."""
+    ff = simulate_reference(preset_config("continuous", gains=FEEDFORWARD)).metrics
     est = simulate_reference(preset_config("continuous", gains=ON_ESTIMATE)).metrics
     assert ff["max_pos_error_mm"] < 0.5 * est["max_pos_error_mm"]
     assert ff["steady_pos_error_mm"] < est["steady_pos_error_mm"]
@@ -158,6 +163,8 @@ def test_the_start_of_motion_window_brings_failing_uncertain_benches_within_3_mm
     assert config.gains == PRESETS["continuous"].controller_gains(obs_reset=1.0, obs_F_ff=35.0)
     config, _ = case_config(expand_cases(base).cases[draw].inputs)
     assert config.gains.start_window > 0.0
-    without = dataclasses.replace(config, gains=config.gains.replace(start_window=0.0))
-    runs = [simulate_reference(c).metrics["max_pos_error_mm"] for c in (without, config)]
-    assert runs[0] > 3.3 and runs[1] < 2.2
+    # the preset's second version, then with the window alone, then the preset as it is
+    without = dataclasses.replace(config, gains=config.gains.replace(**FEEDFORWARD))
+    window = dataclasses.replace(config, gains=config.gains.replace(L_y=100.0, obs_delay=0))
+    runs = [simulate_reference(c).metrics["max_pos_error_mm"] for c in (without, window, config)]
+    assert runs[0] > 3.3 and runs[1] < 2.2 and runs[2] < 2.5

@@ -359,6 +359,9 @@ CONTROLLER_VARIABLES = (
         len(OBSERVERS), type="Integer"),
     *(Var(name, "parameter", "tunable", unit, desc, _GAINS[fld], 0.0, _INF, field=fld)
       for name, fld, unit, desc in _NEW_GAIN_ROWS),
+    Var("obs_delay", "parameter", "fixed", "", "Samples by which the inputs reach the "
+        "chambers late in the observer's prediction (0 to 50)", _GAINS["obs_delay"], 0, 50,
+        type="Integer"),
     *_bench_params("nominal.", "Controller's nominal model: "),
     Var("y", "input", "continuous", "m", "Measured position", -0.125),
     Var("v", "input", "continuous", "m/s", "Measured velocity", 0.0),

@@ -372,15 +372,16 @@ PRESETS = MappingProxyType({p.name: p for p in (
     ),
     _preset(
         "continuous",
-        "super-twisting on s1' + c s1 (lambda 60, c 60, L_y 100) + super-twisting pressure law, "
+        "super-twisting on s1' + c s1 (lambda 60, c 60, L_y 70) + super-twisting pressure law, "
         "equivalent control, high-gain observer on model (3) (80 rad/s) with a 30 N Coulomb "
-        "friction feedforward on the desired velocity (3 mm/s), none at rest; for 0.25 s "
-        "after each start of motion the observer at 130 rad/s and L_y 400",
+        "friction feedforward on the desired velocity (3 mm/s), none at rest, and the inputs "
+        "3 samples late in its prediction; for 0.25 s after each start of motion the observer "
+        "at 140 rad/s and L_y 400",
         {"law": "super-twisting", "pressure_law": "super-twisting", "equivalent_control": True,
          "observer": "high-gain"},
-        {"lambda_": 60.0, "c_sigma": 60.0, "L_y": 100.0, "obs_omega": 80.0, "obs_F_c": 0.0,
+        {"lambda_": 60.0, "c_sigma": 60.0, "L_y": 70.0, "obs_omega": 80.0, "obs_F_c": 0.0,
          "obs_v_c": 0.01, "obs_F_ff": 30.0, "obs_v_ff": 3e-3, "start_window": 0.25,
-         "obs_omega_start": 130.0, "L_y_start": 400.0},
+         "obs_omega_start": 140.0, "L_y_start": 400.0, "obs_delay": 3},
     ),
 )})
 

@@ -941,6 +941,9 @@ class SlidingModeController:
         self.v_d_prev = 0.0
         #: time since the last start of motion [s] (None before the first)
         self.since_start = None
+        #: inputs issued but not yet at the chambers in the observer's prediction, oldest
+        #: first (``gains.obs_delay`` of them)
+        self.u_pending = [(0.0, 0.0)] * int(self.gains.obs_delay)
 
     def get_state(self):
         """Internal state as JSON-serialisable plain data."""
@@ -955,6 +958,7 @@ class SlidingModeController:
             "x_obs": None if self.x_obs is None else [float(v) for v in self.x_obs],
             "v_d_prev": float(self.v_d_prev),
             "since_start": None if self.since_start is None else float(self.since_start),
+            "u_pending": [[float(u_P), float(u_N)] for u_P, u_N in self.u_pending],
         }
 
     def set_state(self, state):
@@ -971,6 +975,10 @@ class SlidingModeController:
         v_d_prev = float(state.get("v_d_prev", 0.0))
         since_start = state.get("since_start")
         since_start = None if since_start is None else float(since_start)
+        u_pending = [(float(u_P), float(u_N)) for u_P, u_N in state.get("u_pending", ())]
+        if len(u_pending) != int(self.gains.obs_delay):
+            raise ValueError(f"controller state: {len(u_pending)} pending inputs, the "
+                             f"observer's delay is {int(self.gains.obs_delay)} samples")
         if len(outputs) != 6 or len(z_diff) != int(self.gains.diff_order) + 1:
             raise ValueError("controller state: wrong number of outputs or differentiator "
                              "estimates")
@@ -978,7 +986,7 @@ class SlidingModeController:
             raise ValueError("controller state: wrong number of observer states")
         self.v_prev, self.a_est, self.started, self.outputs = v_prev, a_est, started, outputs
         self.z_st, self.z_diff, self.eta, self.x_obs = z_st, z_diff, eta, x_obs
-        self.v_d_prev, self.since_start = v_d_prev, since_start
+        self.v_d_prev, self.since_start, self.u_pending = v_d_prev, since_start, u_pending
 
     def set_gains(self, gains):
         """Use other gains from the next sample on (tunable gains); the state is kept.
@@ -995,6 +1003,9 @@ class SlidingModeController:
         if int(gains.diff_order) != int(self.gains.diff_order):
             raise ValueError(f"parameter diff_order = {gains.diff_order!r} cannot change "
                              f"while running (it is {self.gains.diff_order!r})")
+        if int(gains.obs_delay) != int(self.gains.obs_delay):
+            raise ValueError(f"parameter obs_delay = {gains.obs_delay!r} cannot change "
+                             f"while running (it is {self.gains.obs_delay!r})")
         position_gains = _position_gains(self.law, gains)
         start_gains = _start_gains(self.law, gains, position_gains)
         self.st_gains = super_twisting_gains(gains.L_p, gains.st_margin)
@@ -1135,13 +1146,16 @@ class SlidingModeController:
         """Estimates ``(y, v, p_P, p_N, a)`` of the model observer at this sample."""
         cm, g = self.model, self.gains
         omega = g.obs_omega_start if in_window and g.obs_omega_start > 0.0 else g.obs_omega
+        u = self.outputs[:2]  # issued at the last sample, held over the last period
+        if self.u_pending:  # ... but reaching the chambers obs_delay samples later
+            u, self.u_pending = self.u_pending[0], [*self.u_pending[1:], u]
         if self.x_obs is None:
             self.x_obs = [meas[0], 0.0, 0.0, meas[2], meas[3]]
         else:
             if g.obs_reset and start:
                 # start of motion: the stiction that d^ held at rest reverses with the motion
                 self.x_obs[2] = 0.0
-            self.x_obs = model_observer(self.x_obs, meas, self.outputs[:2], h, cm,
+            self.x_obs = model_observer(self.x_obs, meas, u, h, cm,
                                         omega, g.obs_lp, g.obs_F_c, g.obs_v_c,
                                         g.obs_F_ff, v_d, g.obs_v_ff)
         y, v, d, p_P, p_N = self.x_obs

@@ -420,6 +420,11 @@ class ControllerGains(_Validated):
         Observer bandwidth inside that window [rad/s] (0: obs_omega).
     L_y_start : float
         L_y of the continuous position law inside that window [m/s4] (0: L_y).
+    obs_delay : int
+        Samples by which the inputs reach the chambers late in the observer's prediction, in
+        0..50: the inputs issued are held back that many samples before they drive model (3)
+        (the board's computation delay, the lines' transport delay and the spool's lag of
+        a real bench; 0: at once, default) [-].
     """
 
     lambda_: float = 20.0
@@ -446,6 +451,7 @@ class ControllerGains(_Validated):
     start_window: float = 0.0
     obs_omega_start: float = 0.0
     L_y_start: float = 0.0
+    obs_delay: int = 0
 
     def __post_init__(self):
         for name in ("lambda_", "lambda_m", "lambda_M", "alpha", "k"):
@@ -470,6 +476,10 @@ class ControllerGains(_Validated):
         check_range("start_window", self.start_window, 0.0, low_open=False)
         check_range("obs_omega_start", self.obs_omega_start, 0.0, low_open=False)
         check_range("L_y_start", self.L_y_start, 0.0, low_open=False)
+        check_range("obs_delay", self.obs_delay, 0, 50, low_open=False)
+        if self.obs_delay != int(self.obs_delay):
+            raise ValueError(f"parameter obs_delay = {self.obs_delay!r} is not an integer in "
+                             "[0, 50]")
         if self.diff_order != int(self.diff_order):
             raise ValueError(f"parameter diff_order = {self.diff_order!r} is not an integer in "
                              "[1, 5]")
