@@ -11,7 +11,7 @@ family of controllers, whatever the valve activity (the TV bounds are ignored he
 Each draw's presliding mode is the rod's mass on the LuGre bristles:
 f_n = sqrt(sigma0 / M) / (2 pi), zeta = (sigma1 + sigma2) / (2 sqrt(sigma0 M)).
 
-    python benchmarks/sweep_floor.py              # 24 configurations, about 4 min on 2 cores
+    python benchmarks/sweep_floor.py              # 30 configurations, about 6 min on 2 cores
     python benchmarks/sweep_floor.py --quick      # the preset alone
 """
 
@@ -37,6 +37,13 @@ BOUND_MM = 3.0
 CONFIGURATIONS = (
     ("continuous (the preset)", {}, {}),
     ("  without its start-of-motion window", {}, {"start_window": 0.0}),
+    ("  without its input delay (L_y 100, window at 130 rad/s)", {},
+     {"obs_delay": 0, "L_y": 100.0, "obs_omega_start": 130.0}),
+    ("  without either (L_y 100)", {}, {"obs_delay": 0, "L_y": 100.0, "start_window": 0.0}),
+    ("  obs_delay 2", {}, {"obs_delay": 2}),
+    ("  obs_delay 4", {}, {"obs_delay": 4}),
+    ("  obs_delay 5", {}, {"obs_delay": 5}),
+    ("  obs_delay 8", {}, {"obs_delay": 8}),
     ("  window 0.3 s, 135 rad/s, L_y 300", {}, {"start_window": 0.3, "obs_omega_start": 135.0,
                                                 "L_y_start": 300.0}),
     ("  obs_reset 1", {}, {"obs_reset": 1.0}),
