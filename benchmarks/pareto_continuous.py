@@ -12,23 +12,29 @@ from __future__ import annotations
 import itertools
 import sys
 
+#: The variants were tried before the preset had its start-of-motion window and its
+#: observer input delay: both off in each of them, so that they stay what was measured.
+_BEFORE = {"start_window": 0.0, "obs_delay": 0}
+
 
 def configurations():
     """``(label, preset, options, gains)`` of every configuration tried."""
     out = [("paper", "paper", {}, {}), ("low-chattering", "low-chattering", {}, {}),
-           ("continuous (the preset)", "continuous", {}, {})]
+           ("continuous (the preset)", "continuous", {}, {}),
+           ("continuous before its window and delay", "continuous", {},
+            {"L_y": 100.0, **_BEFORE})]
     for law, L in itertools.product(("continuous-twisting", "discontinuous-integral"),
                                     (30.0, 100.0, 300.0, 1000.0)):
-        out.append((f"{law} L_y={L:g}", "continuous", {"law": law}, {"L_y": L}))
+        out.append((f"{law} L_y={L:g}", "continuous", {"law": law}, {"L_y": L, **_BEFORE}))
     for L, lc, om, F_c in itertools.product((100.0, 300.0, 800.0), (30.0, 60.0),
                                             (60.0, 80.0, 120.0), (0.0, 30.0)):
         out.append((f"super-twisting L_y={L:g} lambda=c={lc:g} w={om:g} F_c={F_c:g}",
                     "continuous", {}, {"L_y": L, "c_sigma": lc, "lambda_": lc, "obs_omega": om,
-                                       "obs_F_c": F_c}))
+                                       "obs_F_c": F_c, **_BEFORE}))
     for L in (100.0, 300.0, 800.0):
         out.append((f"super-twisting L_y={L:g} no observer", "continuous",
                     {"observer": "none", "differentiator": "levant", "accel": "model"},
-                    {"L_y": L}))
+                    {"L_y": L, **_BEFORE}))
     return out
 
 
