@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from pneumo_fmu.engines.monolithic import simulate_reference
-from pneumo_fmu.model.params import BENCH_EFFECTS, BenchParameters
+from pneumo_fmu.model.params import BENCH_EFFECT_GROUPS, BENCH_EFFECTS, BenchParameters
 from pneumo_fmu.studies.sweep_spec import case_config, expand_cases, load_spec
 
 SPEC = Path(__file__).resolve().parent.parent / "examples" / "bench-uncertainty-continuous.toml"
@@ -73,20 +73,17 @@ CONFIGURATIONS = (
 )
 
 
-#: Groups of bench effects returned to the ``bench`` preset's values for the draws none keeps.
-GROUPS = {
-    "lines": ("line_L", "line_d", "h_wall"),
-    "friction": ("F_s", "F_C", "v_s", "sigma0", "sigma1", "sigma2"),
-    "valves": ("f_spool", "zeta_spool", "hysteresis", "gain_P", "gain_N", "b_cr_P", "b_cr_N",
-               "offset_P", "offset_N"),
-}
+#: Groups of bench effects returned to the ``bench`` preset's values for the draws none keeps:
+#: unions of :data:`~pneumo_fmu.model.params.BENCH_EFFECT_GROUPS` (the lines with their wall
+#: exchange, the valves with their spools).
+GROUPS = {"lines": ("lines", "thermal"), "friction": ("friction",), "valves": ("spool", "valves")}
 
 
 def _restored(inputs, groups):
     """The case's inputs with the effects of ``groups`` at the bench preset's values."""
     out = dict(inputs)
     for group in groups:
-        for name in GROUPS[group]:
+        for name in (n for g in GROUPS[group] for n in BENCH_EFFECT_GROUPS[g]):
             out[f"bench_effects.{name}"] = getattr(BENCH_EFFECTS, name)
     return out
 

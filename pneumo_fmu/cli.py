@@ -239,12 +239,12 @@ def _config_from_args(args):
     from dataclasses import replace
 
     from .model.config import preset_config
-    from .model.params import BENCH_EFFECTS, BenchParameters, effects_for
+    from .model.params import BENCH_EFFECTS, INTEGER_GAIN_RANGES, BenchParameters, effects_for
 
     changes = _plant_changes(args.plant_param or (), args.plant)
     bench = BenchParameters().replace(**changes["plant"])
     gains = {_GAIN_ALIASES.get(k, k): v for k, v in (args.gain or ())}
-    for name in ("diff_order", "obs_delay"):  # the integer gains
+    for name in INTEGER_GAIN_RANGES:
         if name in gains and float(gains[name]).is_integer():
             gains[name] = int(gains[name])  # a non-integer is refused by the gains
     effects0, sensors0 = effects_for(args.plant)

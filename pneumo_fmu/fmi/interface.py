@@ -26,6 +26,7 @@ from ..model.control import (
 from ..model.params import (
     BENCH_RANGES,
     EFFECT_RANGES,
+    INTEGER_GAIN_RANGES,
     SENSOR_RANGES,
     V0_MAX,
     BenchEffects,
@@ -352,16 +353,18 @@ CONTROLLER_VARIABLES = (
         DIFFERENTIATORS["difference"], 1, 2, type="Integer"),
     *(Var(name, "parameter", "tunable", unit, desc, _GAINS[fld], 0.0, _INF, field=fld)
       for name, fld, unit, desc in _GAIN_ROWS),
-    Var("diff_order", "parameter", "fixed", "", "Order of Levant's differentiator (1 to 5)",
-        _GAINS["diff_order"], 1, 5, type="Integer"),
+    Var("diff_order", "parameter", "fixed", "", "Order of Levant's differentiator "
+        "({} to {})".format(*INTEGER_GAIN_RANGES["diff_order"]),
+        _GAINS["diff_order"], *INTEGER_GAIN_RANGES["diff_order"], type="Integer"),
     Var("observer", "parameter", "fixed", "", "State observer: 1 = none (the measurements), "
         "2 = high-gain observer on model (3) driven by the known inputs", OBSERVERS["none"], 1,
         len(OBSERVERS), type="Integer"),
     *(Var(name, "parameter", "tunable", unit, desc, _GAINS[fld], 0.0, _INF, field=fld)
       for name, fld, unit, desc in _NEW_GAIN_ROWS),
     Var("obs_delay", "parameter", "fixed", "", "Samples by which the inputs reach the "
-        "chambers late in the observer's prediction (0 to 50)", _GAINS["obs_delay"], 0, 50,
-        type="Integer"),
+        "chambers late in the observer's prediction ({} to {})".format(
+            *INTEGER_GAIN_RANGES["obs_delay"]), _GAINS["obs_delay"],
+        *INTEGER_GAIN_RANGES["obs_delay"], type="Integer"),
     *_bench_params("nominal.", "Controller's nominal model: "),
     Var("y", "input", "continuous", "m", "Measured position", -0.125),
     Var("v", "input", "continuous", "m/s", "Measured velocity", 0.0),

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from types import MappingProxyType
 
 __all__ = [
     "BenchParameters",
@@ -23,6 +24,7 @@ __all__ = [
     "bench_effect_alone",
     "SensorParameters",
     "ControllerGains",
+    "INTEGER_GAIN_RANGES",
     "IDEAL_EFFECTS",
     "REALISTIC_EFFECTS",
     "effects_for",
@@ -352,6 +354,11 @@ def effects_for(fidelity):
     raise ValueError(f"plant fidelity {fidelity!r} is not one of {', '.join(PLANT_FIDELITIES)}")
 
 
+#: The integer gains of :class:`ControllerGains` and their allowed ranges (bounds included):
+#: ``{name: (low, high)}``.
+INTEGER_GAIN_RANGES = MappingProxyType({"diff_order": (1, 5), "obs_delay": (0, 50)})
+
+
 @dataclass(frozen=True)
 class ControllerGains(_Validated):
     """Gains of the sliding-mode controller (paper, section III).
@@ -462,7 +469,6 @@ class ControllerGains(_Validated):
         check_range("L_p", self.L_p, 0.0)
         check_range("st_margin", self.st_margin, 1.0)
         check_range("L_a", self.L_a, 0.0)
-        check_range("diff_order", self.diff_order, 1, 5, low_open=False)
         check_range("L_y", self.L_y, 0.0)
         check_range("c_sigma", self.c_sigma, 0.0)
         check_range("obs_omega", self.obs_omega, 0.0)
@@ -476,13 +482,12 @@ class ControllerGains(_Validated):
         check_range("start_window", self.start_window, 0.0, low_open=False)
         check_range("obs_omega_start", self.obs_omega_start, 0.0, low_open=False)
         check_range("L_y_start", self.L_y_start, 0.0, low_open=False)
-        check_range("obs_delay", self.obs_delay, 0, 50, low_open=False)
-        if self.obs_delay != int(self.obs_delay):
-            raise ValueError(f"parameter obs_delay = {self.obs_delay!r} is not an integer in "
-                             "[0, 50]")
-        if self.diff_order != int(self.diff_order):
-            raise ValueError(f"parameter diff_order = {self.diff_order!r} is not an integer in "
-                             "[1, 5]")
+        for name, (low, high) in INTEGER_GAIN_RANGES.items():
+            value = getattr(self, name)
+            check_range(name, value, low, high, low_open=False)
+            if value != int(value):
+                raise ValueError(f"parameter {name} = {value!r} is not an integer in "
+                                 f"[{low}, {high}]")
         if not self.lambda_M > self.lambda_m:
             raise ValueError(
                 f"parameter lambda_M = {self.lambda_M!r} must exceed lambda_m = {self.lambda_m!r}"
