@@ -1,0 +1,259 @@
+"""What the controller would have to know of the friction to keep 95 % of the uncertain
+benches within 3 mm: oracle variants of the preset ``continuous`` on the 200 bench draws.
+
+Each configuration runs the 200 draws of ``examples/bench-uncertainty-continuous.toml`` in the
+reference engine's loop (the Gauss-Seidel loop of ``simulate_reference``; the first
+configuration, the preset unchanged, reproduces its figures). The controller is the preset's
+with up to three changes that no controller on the nominal model can make, each an upper
+bound of a class of controllers:
+
+- **friction** in the observer's prediction and in the acceleration estimate, instead of the
+  nominal viscous friction b v (the residual d^ then holds the rest), and its rate
+  dF_f/dt / M in the jerk feedforward A1 of (28):
+  - ``plant``: the plant's own friction force at each sample (sigma0 z + sigma1 z' + sigma2 v
+    of its LuGre state), what no observer can estimate better;
+  - ``true``: a LuGre state in the controller, driven by the observer's velocity v^, with the
+    draw's parameters (exact exponential update of z over a sample, stable for stiff
+    bristles);
+  - ``nominal``: the same with the ``bench`` preset's parameters, which the controller can
+    know;
+  - a tuple of names: the draw's values of those parameters, the preset's for the rest;
+- **exact delay**: ``obs_delay`` set to the draw's board delay plus its line transport delay
+  L / c in whole samples (the preset: 3 for every draw);
+- **allocation**: when the position row asks more of u_N than its saturation, u_N stays at
+  the saturation and u_P takes the rest of the row (the pressure reference is given up).
+
+``perturb`` > 0 multiplies each LuGre parameter of the draw by 1 + U(-perturb, perturb) (a
+generator per draw, seeded with its noise seed): how well an identification would have to
+know them.
+
+    python benchmarks/friction_oracle.py      # 15 configurations, about 6 min on 2 cores
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import copy
+import dataclasses
+import json
+import math
+import multiprocessing
+
+import numpy as np
+from sweep_floor import BOUND_MM, _cases
+
+from pneumo_fmu.model import control
+from pneumo_fmu.model.benchplant import bench_force
+from pneumo_fmu.model.config import RESULT_FIELDS, RunResult, result_dtype
+from pneumo_fmu.model.params import BENCH_EFFECT_GROUPS, BENCH_EFFECTS
+from pneumo_fmu.model.reference import reference
+from pneumo_fmu.studies.sweep_spec import case_config
+
+LUGRE = tuple(n for n in BENCH_EFFECT_GROUPS["friction"] if n != "lugre")
+
+#: (label, friction, exact delay, allocation, perturb)
+CONFIGURATIONS = (
+    ("continuous (the preset)", None, False, False, 0.0),
+    ("  u_P takes the position row when u_N saturates", None, False, True, 0.0),
+    ("the plant's friction force, told", "plant", False, False, 0.0),
+    ("  and the exact delay", "plant", True, False, 0.0),
+    ("  and the exact delay and the allocation", "plant", True, True, 0.0),
+    ("LuGre state with the draw's parameters", "true", False, False, 0.0),
+    ("  and the exact delay", "true", True, False, 0.0),
+    ("  and the allocation", "true", False, True, 0.0),
+    ("  and both", "true", True, True, 0.0),
+    ("  both, the draw's parameters within 10 %", "true", True, True, 0.10),
+    ("  both, within 25 %", "true", True, True, 0.25),
+    ("  both, within 50 %", "true", True, True, 0.50),
+    ("  both, the draw's F_s, F_C, v_s, sigma0 only", ("F_s", "F_C", "v_s", "sigma0"), True,
+     True, 0.0),
+    ("  both, the draw's F_s, F_C, sigma0 only", ("F_s", "F_C", "sigma0"), True, True, 0.0),
+    ("  both, the bench preset's parameters", "nominal", True, True, 0.0),
+)
+
+
+class LuGreState:
+    """A LuGre bristle state z [m] advanced on a velocity held over each sample."""
+
+    def __init__(self, params):
+        self.p, self.z = params, 0.0
+
+    def force(self, v, h):
+        """Friction force [N] after advancing z over ``h`` [s] at velocity ``v`` [m/s].
+
+        dz/dt = v - a z with a = sigma0 |v| / g(v) is linear in z for a held v: its exact
+        solution tends to z_ss = v / a with the rate a, stable for any stiffness.
+        """
+        p = self.p
+        r = v / p.v_s
+        g = p.F_C + (p.F_s - p.F_C) * math.exp(-(r * r))
+        a = p.sigma0 * abs(v) / g
+        z0 = self.z
+        if a > 0.0:
+            z_ss = v / a
+            self.z = z_ss + (z0 - z_ss) * math.exp(-a * h)
+        dz = (self.z - z0) / h
+        return p.sigma0 * self.z + p.sigma1 * dz + p.sigma2 * v
+
+
+def _lugre_params(friction, effects, perturb, seed):
+    """The LuGre parameters the controller believes, or None (the plant's force)."""
+    if friction == "plant":
+        return None
+    if friction == "nominal":
+        return BENCH_EFFECTS
+    names = LUGRE if friction == "true" else friction
+    values = {n: getattr(effects, n) for n in names}
+    if perturb:
+        rng = np.random.default_rng(seed)
+        values = {n: v * (1.0 + perturb * rng.uniform(-1.0, 1.0)) for n, v in values.items()}
+    merged = {n: values.get(n, getattr(BENCH_EFFECTS, n)) for n in LUGRE}
+    merged["F_s"] = max(merged["F_s"], merged["F_C"])  # a perturbed F_s stays a breakaway
+    return BENCH_EFFECTS.replace(**merged)
+
+
+class _Oracle:
+    """The friction the controller is told, and the hooks that use it."""
+
+    def __init__(self, ctrl, lugre, allocate):
+        self.ctrl, self.lugre, self.allocate = ctrl, lugre, allocate
+        self.F = self.dF = self.F_plant = 0.0
+
+    def observe(self, meas, h, v_d, start=False, in_window=False):
+        """``SlidingModeController._observe`` with the told friction instead of b v."""
+        ctrl = self.ctrl
+        cm, g = ctrl.model, ctrl.gains
+        omega = g.obs_omega_start if in_window and g.obs_omega_start > 0.0 else g.obs_omega
+        u = ctrl.outputs[:2]
+        if ctrl.u_pending:
+            u, ctrl.u_pending = ctrl.u_pending[0], [*ctrl.u_pending[1:], u]
+        if ctrl.x_obs is None:
+            ctrl.x_obs = [meas[0], 0.0, 0.0, meas[2], meas[3]]
+        else:  # the friction of the last sample held over the period, as F_ext
+            predicted = copy.copy(cm)
+            predicted.F_ext = cm.F_ext + self.F
+            ctrl.x_obs = control.model_observer(ctrl.x_obs, meas, u, h, predicted, omega,
+                                                g.obs_lp)
+        y, v, d, p_P, p_N = ctrl.x_obs
+        F = self.F_plant if self.lugre is None else self.lugre.force(v, h)
+        self.F, self.dF = F, (F - self.F) / h
+        return y, v, p_P, p_N, (cm.S_P * p_P - cm.S_N * p_N - F - cm.F_ext) / cm.M + d
+
+    def feedback_A(self, y, v, a, p_P, p_N, ref, lam, cm, _orig=control.feedback_A):
+        A1, A2 = _orig(y, v, a, p_P, p_N, ref, lam, cm)
+        return A1 + self.dF / cm.M, A2
+
+    def decouple(self, r1, r2, y, p_P, p_N, cm, _orig=control.decouple):
+        u_P, u_N = _orig(r1, r2, y, p_P, p_N, cm)
+        if not self.allocate or abs(u_N) <= cm.u_max:
+            return u_P, u_N
+        u_N = math.copysign(cm.u_max, u_N)
+        V_P, V_N = control.chamber_volumes(y, cm)
+        vm = cm.valve
+        rest = r1 + cm.krT * cm.S_N * vm.psi(p_N, u_N > 0.0) / (cm.M * V_N) * u_N
+        return rest / (cm.S_P / cm.M * cm.krT * vm.psi(p_P, rest > 0.0) / V_P), u_N
+
+
+@contextlib.contextmanager
+def _hooks(oracle):
+    """The oracle's feedback and decoupling in the control module, for one run."""
+    saved = control.feedback_A, control.decouple
+    control.feedback_A, control.decouple = oracle.feedback_A, oracle.decouple
+    try:
+        yield
+    finally:
+        control.feedback_A, control.decouple = saved
+
+
+def simulate(inputs, friction=None, exact_delay=False, allocate=False, perturb=0.0):
+    """``(config, result rows)`` of one draw under one configuration (the module docstring)."""
+    config, _ = case_config(inputs)
+    plant = config.make_plant()
+    if exact_delay:
+        delay = config.bench_effects.comp_delay + round(plant.const.delay / config.Ts)
+        config = dataclasses.replace(config, gains=config.gains.replace(obs_delay=int(delay)))
+    model = config.controller_model()
+    if friction is not None:
+        model = copy.copy(model)
+        model.b = 0.0  # the told friction holds the viscous part (sigma2 v)
+    ctrl = config.make_controller(model)
+    oracle = _Oracle(ctrl, None, allocate)
+    if friction is not None:
+        params = _lugre_params(friction, config.bench_effects, perturb,
+                               int(inputs["sensors.seed"]))
+        oracle.lugre = None if params is None else LuGreState(params)
+        ctrl._observe = oracle.observe
+    tp = config.trajectory_params()
+    Ts, n = config.Ts, config.n_steps
+    out = np.empty((n + 1, len(RESULT_FIELDS)))
+    u = ctrl.outputs
+    with _hooks(oracle):
+        for k in range(n + 1):  # the loop of simulate_reference
+            ref = reference((k - 1) * Ts + Ts if k else 0.0, tp)
+            if k < n:
+                oracle.F_plant = bench_force(plant.x[1], plant.x[12], plant.const)[0]
+                u = ctrl.step(plant.measured, ref)
+            x = plant.x
+            out[k] = (k * Ts, x[0], x[1], plant.acceleration, x[2], x[3], *plant.measured,
+                      x[4], *u, *ref)
+            if k < n:
+                plant.step(u[0], u[1], Ts)
+    return config, np.ascontiguousarray(out).view(result_dtype()).ravel()
+
+
+def run(inputs, *configuration):
+    """``(max position error [mm], TV u_N [V/s])`` of one draw under one configuration."""
+    config, data = simulate(inputs, *configuration)
+    metrics = RunResult(config, data, 0.0).metrics
+    error = metrics["max_pos_error_mm"]
+    return (error if math.isfinite(error) else math.inf), metrics["tv_uN_V_per_s"]
+
+
+def _run(args):
+    inputs, configuration = args
+    return run(inputs, *configuration)
+
+
+def _saturation_before_peak(args):
+    """Fraction of the 0.3 s before the peak error where u_N is saturated."""
+    inputs, configuration = args
+    _, data = simulate(inputs, *configuration)
+    error = np.abs(data["y"] - data["y_d"])
+    k = int(np.argmax(error))
+    return float(np.mean(np.abs(data["u_N"][max(0, k - 300):k + 1]) >= 10.0 - 1e-9))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+    cases = _cases()
+    rows = []
+    with multiprocessing.Pool(args.workers) as pool:
+        for label, *configuration in CONFIGURATIONS:
+            r = np.array(pool.map(_run, [(c, configuration) for c in cases]))
+            within = 100 * np.mean(r[:, 0] <= BOUND_MM)
+            rows.append([label.strip(), float(within)])
+            print(f"{label:52s} {within:5.1f} % within {BOUND_MM:g} mm, median "
+                  f"{np.median(r[:, 0]):.3f} mm, median TV u_N {np.median(r[:, 1]):4.0f} V/s",
+                  flush=True)
+        # the draws that fail with the plant's friction force and the exact delay
+        told = CONFIGURATIONS[3][1:]
+        r = np.array(pool.map(_run, [(c, told) for c in cases]))
+        failing = [cases[i] for i in np.flatnonzero(r[:, 0] > BOUND_MM)]
+        sat = pool.map(_saturation_before_peak, [(c, told) for c in failing])
+        print(f"{len(failing)} draws fail with the plant's friction force and the exact delay; "
+              f"u_N saturated over {100 * min(sat):.0f}-{100 * max(sat):.0f} % of the 0.3 s "
+              "before their peak error. Of them, within the bound:")
+        for label, change, configuration in (
+                ("with the allocation", {}, CONFIGURATIONS[4][1:]),
+                ("with lines of 0.5 m", {"bench_effects.line_L": 0.5}, told),
+                ("with lines of 7 mm bore", {"bench_effects.line_d": 0.007}, told)):
+            e = np.array(pool.map(_run, [({**c, **change}, configuration) for c in failing]))
+            print(f"  {label:25s} {int(np.sum(e[:, 0] <= BOUND_MM)):3d} of {len(failing)}")
+    print(json.dumps(rows))
+
+
+if __name__ == "__main__":
+    main()
