@@ -177,6 +177,26 @@ def test_case_config_applies_names_and_scales(inputs, check):
     assert check(config)
 
 
+@pytest.mark.parametrize("inputs", [
+    {"preset": "continuous"},
+    {"preset": "low-chattering", "fidelity": "bench"},
+    {"preset": "continuous", "scenario": "disturbance", "gains.L_y": 90.0},
+])
+def test_case_config_takes_what_a_case_leaves_out_from_its_preset(inputs):
+    # before, a dict without "law" ran the twisting law whatever its preset's
+    direct, _ = case_config(inputs)
+    full, _ = case_config(Case.from_inputs(inputs).inputs)
+    fields = ("law", "pressure_law", "observer", "equivalent_control", "differentiator",
+              "accel", "gains", "plant", "scenario", "Ts")
+    assert [getattr(direct, f) for f in fields] == [getattr(full, f) for f in fields]
+    assert direct.law == preset_config(inputs["preset"]).law
+
+
+def test_case_config_refuses_an_unknown_preset():
+    with pytest.raises(ValueError, match="preset 'nope' is not one of paper, low-chattering"):
+        case_config({"preset": "nope"})
+
+
 def test_examples_expand_as_the_issue_asks():
     spec = load_spec(EXAMPLES / "robustness.toml")
     cases = expand_cases(spec).cases

@@ -652,7 +652,9 @@ def case_config(inputs):
     Parameters
     ----------
     inputs : dict
-        ``{canonical parameter name: value}`` (see the module docstring).
+        ``{canonical parameter name: value}`` (see the module docstring). A run key it leaves
+        out (``law``, ``scenario``, ``fidelity``, ``coupling``, ``Ts``) takes its preset's
+        value, then the default, as in :meth:`Case.from_inputs`.
 
     Returns
     -------
@@ -664,7 +666,7 @@ def case_config(inputs):
         If a parameter is out of its range or parameters contradict each other; the message
         comes from the parameter classes and names the parameter and its allowed range.
     """
-    run = dict(_RUN_DEFAULTS)
+    run = {}
     changes = {g: {} for g in _GROUPS}
     scales, noise_scale = {}, None
     for raw, value in inputs.items():
@@ -679,11 +681,16 @@ def case_config(inputs):
         else:
             group, _, name = key.partition(".")
             changes[group][name] = value
+    preset = run.get("preset", "paper")
+    if preset not in PRESETS:
+        raise ValueError(f"preset {preset!r} is not one of {', '.join(PRESETS)}")
+    for key, value in _RUN_DEFAULTS.items():  # what a case leaves out: its preset's, as a Case
+        run.setdefault(key, PRESETS[preset].options.get(key, value))
     effects0, sensors0 = effects_for(run["fidelity"])
     bases = {
         "plant": BenchParameters(), "nominal": BenchParameters(), "effects": effects0,
         "bench_effects": BENCH_EFFECTS, "sensors": sensors0,
-        "gains": PRESETS[run.get("preset", "paper")].controller_gains(),
+        "gains": PRESETS[preset].controller_gains(),
         "trajectory": TrajectoryParameters(scenario=run.get("scenario", "tracking")),
     }
     for (group, name), factor in scales.items():
@@ -696,7 +703,7 @@ def case_config(inputs):
     objs = {g: (bases[g].replace(**changes[g]) if changes[g] else bases[g]) for g in _GROUPS}
     # the preset's controller options, then the case's explicit ones
     config = preset_config(
-        run.get("preset", "paper"), law=run["law"], scenario=run.get("scenario", "tracking"),
+        preset, law=run["law"], scenario=run.get("scenario", "tracking"),
         plant=run["fidelity"], stop_time=run.get("stop_time"), Ts=run["Ts"],
         gains=objs["gains"], bench=objs["plant"], nominal=objs["nominal"],
         effects=objs["effects"], sensors=objs["sensors"],
