@@ -23,11 +23,15 @@ bound of a class of controllers:
 - **allocation**: when the position row asks more of u_N than its saturation, u_N stays at
   the saturation and u_P takes the rest of the row (the pressure reference is given up).
 
+The last rows keep the nominal friction with the exact delay and the allocation, and speed up
+the observer: what the same law reaches without knowing the friction, at the cost of valve
+activity.
+
 ``perturb`` > 0 multiplies each LuGre parameter of the draw by 1 + U(-perturb, perturb) (a
 generator per draw, seeded with its noise seed): how well an identification would have to
 know them.
 
-    python benchmarks/friction_oracle.py      # 15 configurations, about 6 min on 2 cores
+    python benchmarks/friction_oracle.py      # 20 configurations, about 8 min on 2 cores
 """
 
 from __future__ import annotations
@@ -52,7 +56,7 @@ from pneumo_fmu.studies.sweep_spec import case_config
 
 LUGRE = tuple(n for n in BENCH_EFFECT_GROUPS["friction"] if n != "lugre")
 
-#: (label, friction, exact delay, allocation, perturb)
+#: (label, friction, exact delay, allocation, perturb[, gain changes])
 CONFIGURATIONS = (
     ("continuous (the preset)", None, False, False, 0.0),
     ("  u_P takes the position row when u_N saturates", None, False, True, 0.0),
@@ -70,6 +74,11 @@ CONFIGURATIONS = (
      True, 0.0),
     ("  both, the draw's F_s, F_C, sigma0 only", ("F_s", "F_C", "sigma0"), True, True, 0.0),
     ("  both, the bench preset's parameters", "nominal", True, True, 0.0),
+    ("the nominal friction, exact delay", None, True, False, 0.0),
+    ("  and the allocation", None, True, True, 0.0),
+    ("  and the allocation, obs_omega 140", None, True, True, 0.0, {"obs_omega": 140.0}),
+    ("  and the allocation, obs_omega 200", None, True, True, 0.0, {"obs_omega": 200.0}),
+    ("  and the allocation, obs_omega 250", None, True, True, 0.0, {"obs_omega": 250.0}),
 )
 
 
@@ -166,12 +175,16 @@ def _hooks(oracle):
         control.feedback_A, control.decouple = saved
 
 
-def simulate(inputs, friction=None, exact_delay=False, allocate=False, perturb=0.0):
-    """``(config, result rows)`` of one draw under one configuration (the module docstring)."""
+def simulate(inputs, friction=None, exact_delay=False, allocate=False, perturb=0.0,
+             gains=None):
+    """``(config, result rows)`` of one draw under one configuration (the module docstring);
+    ``gains``: changes of the preset's gains."""
     config, _ = case_config(inputs)
+    if gains:
+        config = dataclasses.replace(config, gains=config.gains.replace(**gains))
     plant = config.make_plant()
     if exact_delay:
-        delay = config.bench_effects.comp_delay + round(plant.const.delay / config.Ts)
+        delay = config.plant_bench_effects().comp_delay + round(plant.const.delay / config.Ts)
         config = dataclasses.replace(config, gains=config.gains.replace(obs_delay=int(delay)))
     model = config.controller_model()
     if friction is not None:
@@ -192,7 +205,8 @@ def simulate(inputs, friction=None, exact_delay=False, allocate=False, perturb=0
         for k in range(n + 1):  # the loop of simulate_reference
             ref = reference((k - 1) * Ts + Ts if k else 0.0, tp)
             if k < n:
-                oracle.F_plant = bench_force(plant.x[1], plant.x[12], plant.const)[0]
+                if friction == "plant":
+                    oracle.F_plant = bench_force(plant.x[1], plant.x[12], plant.const)[0]
                 u = ctrl.step(plant.measured, ref)
             x = plant.x
             out[k] = (k * Ts, x[0], x[1], plant.acceleration, x[2], x[3], *plant.measured,
@@ -252,6 +266,21 @@ def main(argv=None):
                 ("with lines of 7 mm bore", {"bench_effects.line_d": 0.007}, told)):
             e = np.array(pool.map(_run, [({**c, **change}, configuration) for c in failing]))
             print(f"  {label:25s} {int(np.sum(e[:, 0] <= BOUND_MM)):3d} of {len(failing)}")
+        # the issue's rows on the realistic plant and the bench preset, for the nominal rows
+        print("the nominal rows on the realistic plant (the preset's delay: no lines, no board "
+              "delay) and the bench preset (exact delay):")
+        fixed = {"scenario": "tracking", "stop_time": 8.0, "preset": "continuous"}
+        for label, *configuration in CONFIGURATIONS:
+            if configuration[0] is None and configuration[1] and configuration[2]:
+                gains = configuration[4] if len(configuration) > 4 else {}
+                cells = []
+                for fidelity, delay in (("realistic", False), ("bench", True)):
+                    config, data = simulate({**fixed, "fidelity": fidelity}, None, delay, True,
+                                            0.0, gains)
+                    m = RunResult(config, data, 0.0).metrics
+                    cells.append(f"{fidelity} {m['max_pos_error_mm']:.3f} mm, TV u_N "
+                                 f"{m['tv_uN_V_per_s']:.0f} V/s")
+                print(f"  {label.strip():40s} " + "; ".join(cells), flush=True)
     print(json.dumps(rows))
 
 

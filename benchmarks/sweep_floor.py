@@ -69,7 +69,7 @@ CONFIGURATIONS = (
                                                    "obs_reset": 1.0}),
     ("paper: twisting", {"preset": "paper", "law": "twisting"}, {}),
     ("paper: prescribed", {"preset": "paper", "law": "prescribed"}, {}),
-    ("low-chattering", {"preset": "low-chattering"}, {}),
+    ("low-chattering", {"preset": "low-chattering", "law": "twisting"}, {}),
 )
 
 
