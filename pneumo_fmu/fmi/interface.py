@@ -333,6 +333,17 @@ _NEW_GAIN_ROWS = (
      "window (0: obs_omega)"),
     ("L_y_start", "L_y_start", "m/s4", "L_y of the continuous position law in the "
      "start-of-motion window (0: L_y)"),
+    ("lugre_sigma0", "lugre_sigma0", "N/m", "Bristle stiffness of the observer's LuGre "
+     "friction model, which replaces the nominal viscous friction when > 0 (0: none)"),
+    ("lugre_F_C", "lugre_F_C", "N", "Coulomb force of the observer's LuGre model"),
+    ("lugre_F_s", "lugre_F_s", "N", "Breakaway force of the observer's LuGre model "
+     "(>= lugre_F_C)"),
+    ("lugre_v_s", "lugre_v_s", "m/s", "Stribeck velocity of the observer's LuGre model"),
+    ("lugre_sigma1", "lugre_sigma1", "N.s/m", "Bristle damping of the observer's LuGre model"),
+    ("lugre_sigma2", "lugre_sigma2", "N.s/m", "Viscous coefficient of the observer's LuGre "
+     "model"),
+    ("allocate", "allocate", "1", "1 = when u_N would saturate, u_P takes the rest of the "
+     "position row and the pressure reference is given up, 0 = never"),
 )
 
 CONTROLLER_VARIABLES = (

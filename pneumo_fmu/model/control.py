@@ -29,6 +29,7 @@ previous sample's sign is never used.
 
 from __future__ import annotations
 
+import copy
 import itertools
 import math
 
@@ -54,6 +55,8 @@ __all__ = [
     "Phi_term",
     "feedback_A",
     "decouple",
+    "allocate_saturated",
+    "lugre_step",
     "det_B",
     "sgn",
     "pressure_law",
@@ -266,6 +269,86 @@ def decouple(r1, r2, y, p_P, p_N, cm):
     rest = r1 - cm.S_P / cm.M * B21 * u_P
     B12 = -cm.krT * cm.S_N * vm.psi(p_N, rest < 0.0) / (cm.M * V_N)
     return u_P, rest / B12
+
+
+def allocate_saturated(r1, u_P, u_N, y, p_P, p_N, cm):
+    """Give row 1 of B U = (r1, r2) to u_P when u_N would saturate.
+
+    Row 1 is B11 u_P + B12 u_N = r1. When |u_N| > u_max, u_N is held at the saturation and
+    u_P solves row 1 with it, B11 u_P = r1 - B12 u_N: the position loop keeps its jerk and the
+    pressure loop (row 2) gives up its reference for as long (the chambers' force is what
+    the motion needs; their mean level is not). Otherwise ``(u_P, u_N)`` is returned as it is.
+
+    Parameters
+    ----------
+    r1 : float
+        A1 + v1 [m/s3].
+    u_P, u_N : float
+        The solution of :func:`decouple` [V].
+    y, p_P, p_N : float
+        Position [m] and pressures [Pa].
+    cm : ControllerModel
+
+    Returns
+    -------
+    tuple of float
+        ``(u_P, u_N)`` [V]; u_P is not saturated.
+    """
+    if abs(u_N) <= cm.u_max:
+        return u_P, u_N
+    u_N = math.copysign(cm.u_max, u_N)
+    V_P, V_N = chamber_volumes(y, cm)
+    vm = cm.valve
+    rest = r1 + cm.krT * cm.S_N * vm.psi(p_N, u_N > 0.0) / (cm.M * V_N) * u_N
+    return rest / (cm.S_P / cm.M * cm.krT * vm.psi(p_P, rest > 0.0) / V_P), u_N
+
+
+def lugre_step(z, v, h, F_C, F_s, v_s, sigma0, sigma1, sigma2):
+    """Advance a LuGre bristle state over ``h`` at a held velocity; return ``(z, F)``.
+
+        z' = v - a z,  a = sigma0 |v| / g(v),  g(v) = F_C + (F_s - F_C) exp(-(v / v_s)^2)
+        F = sigma0 z + sigma1 z' + sigma2 v                                          (O4)
+
+    For a held v the equation is linear in z: its exact solution tends to z_ss = v / a at the
+    rate a, which stays stable for stiff bristles where forward Euler diverges
+    (h a > 2: 1e6 N/m at 0.1 m/s and 1 ms). z' is taken as the mean rate over the step.
+
+    Parameters
+    ----------
+    z : float
+        Bristle deflection at the start of the step [m].
+    v : float
+        Velocity held over the step [m/s].
+    h : float
+        Step [s], > 0.
+    F_C, F_s : float
+        Coulomb and breakaway forces [N], 0 < F_C <= F_s.
+    v_s : float
+        Stribeck velocity [m/s].
+    sigma0 : float
+        Bristle stiffness [N/m].
+    sigma1, sigma2 : float
+        Bristle damping and viscous coefficient [N.s/m].
+
+    Returns
+    -------
+    tuple of float
+        ``(z [m], F [N])`` at the end of the step.
+
+    >>> z, F = 0.0, 0.0
+    >>> for _ in range(1000):
+    ...     z, F = lugre_step(z, 0.2, 1e-3, 50.0, 80.0, 0.01, 1e6, 290.0, 77.0)
+    >>> round(F, 6)  # sliding: g(v) + sigma2 v
+    65.4
+    """
+    r = v / v_s
+    g = F_C + (F_s - F_C) * math.exp(-(r * r))
+    a = sigma0 * abs(v) / g
+    z0 = z
+    if a > 0.0:
+        z_ss = v / a
+        z = z_ss + (z0 - z_ss) * math.exp(-a * h)
+    return z, sigma0 * z + sigma1 * (z - z0) / h + sigma2 * v
 
 
 def det_B(y, p_P, p_N, cm, sgn_P=1.0, sgn_N=1.0):
@@ -883,7 +966,9 @@ class SlidingModeController:
             raise ValueError(f"equivalent_control = {equivalent_control!r} is not a bool")
         self.law = law
         self.gains = ControllerGains() if gains is None else gains
-        self.model = ControllerModel() if model is None else model
+        #: the nominal model given; :attr:`model` is the one the controller uses (without
+        #: its viscous friction when the LuGre model of ``gains.lugre_sigma0`` holds it)
+        self.nominal_model = ControllerModel() if model is None else model
         self.Ts = check_range("Ts", Ts, 0.0, 0.1)
         self.accel = accel
         self.pressure_law = pressure_law
@@ -891,6 +976,7 @@ class SlidingModeController:
         self.equivalent_control = equivalent_control
         self.differentiator = differentiator
         self.observer = observer
+        self.model = _friction_model(self.nominal_model, self.gains, observer)
         self.st_gains = super_twisting_gains(self.gains.L_p, self.gains.st_margin)
         #: gains of the continuous position law (None for the paper's laws), and those of
         #: its start-of-motion window (from L_y_start)
@@ -906,8 +992,8 @@ class SlidingModeController:
 
     def _compiled(self):
         """Constants of the compiled twin of :meth:`step`, or None where it does not apply."""
-        if _controlc is None or not self.paper:
-            return None
+        if _controlc is None or not self.paper or self.gains.allocate:
+            return None  # (the twin has no allocation)
         g, cm = self.gains, self.model
         vm = cm.valve
         gains = (g.lambda_, g.lambda_m, g.lambda_M, g.alpha, g.k, g.C1, g.k1, g.tau_a)
@@ -944,6 +1030,11 @@ class SlidingModeController:
         #: inputs issued but not yet at the chambers in the observer's prediction, oldest
         #: first (``gains.obs_delay`` of them)
         self.u_pending = [(0.0, 0.0)] * int(self.gains.obs_delay)
+        #: bristle state [m] and force [N] of the observer's LuGre model (lugre_sigma0 > 0),
+        #: and the force's rate over the last sample [N/s]
+        self.z_fr = 0.0
+        self.F_fr = 0.0
+        self.dF_fr = 0.0
 
     def get_state(self):
         """Internal state as JSON-serialisable plain data."""
@@ -959,6 +1050,8 @@ class SlidingModeController:
             "v_d_prev": float(self.v_d_prev),
             "since_start": None if self.since_start is None else float(self.since_start),
             "u_pending": [[float(u_P), float(u_N)] for u_P, u_N in self.u_pending],
+            "z_fr": float(self.z_fr),
+            "F_fr": float(self.F_fr),
         }
 
     def set_state(self, state):
@@ -976,6 +1069,7 @@ class SlidingModeController:
         since_start = state.get("since_start")
         since_start = None if since_start is None else float(since_start)
         u_pending = [(float(u_P), float(u_N)) for u_P, u_N in state.get("u_pending", ())]
+        z_fr, F_fr = float(state.get("z_fr", 0.0)), float(state.get("F_fr", 0.0))
         if len(u_pending) != int(self.gains.obs_delay):
             raise ValueError(f"controller state: {len(u_pending)} pending inputs, the "
                              f"observer's delay is {int(self.gains.obs_delay)} samples")
@@ -987,6 +1081,7 @@ class SlidingModeController:
         self.v_prev, self.a_est, self.started, self.outputs = v_prev, a_est, started, outputs
         self.z_st, self.z_diff, self.eta, self.x_obs = z_st, z_diff, eta, x_obs
         self.v_d_prev, self.since_start, self.u_pending = v_d_prev, since_start, u_pending
+        self.z_fr, self.F_fr = z_fr, F_fr
 
     def set_gains(self, gains):
         """Use other gains from the next sample on (tunable gains); the state is kept.
@@ -1010,6 +1105,7 @@ class SlidingModeController:
         start_gains = _start_gains(self.law, gains, position_gains)
         self.st_gains = super_twisting_gains(gains.L_p, gains.st_margin)
         self.gains = gains
+        self.model = _friction_model(self.nominal_model, gains, self.observer)
         self.position_gains, self.start_gains = position_gains, start_gains
         self.native = self._compiled()
 
@@ -1085,7 +1181,11 @@ class SlidingModeController:
             w1 -= alpha_term(y, v, p_P, p_N, cm)
             w2 -= Phi_term(y, p_P, cm)
         A1, A2 = feedback_A(y, v, a, p_P, p_N, ref, lam, cm)
+        if self.observer != "none" and g.lugre_sigma0 > 0.0:
+            A1 += self.dF_fr / cm.M  # the friction's rate, which the jerk of y'' carries
         u_P, u_N = decouple(A1 + w1, A2 + w2, y, p_P, p_N, cm)
+        if g.allocate:
+            u_P, u_N = allocate_saturated(A1 + w1, u_P, u_N, y, p_P, p_N, cm)
         u_max = cm.u_max
         if self.pressure_law == "super-twisting" and abs(u_P) >= u_max and (
                 (z_next - self.z_st) * u_P > 0.0):
@@ -1149,16 +1249,27 @@ class SlidingModeController:
         u = self.outputs[:2]  # issued at the last sample, held over the last period
         if self.u_pending:  # ... but reaching the chambers obs_delay samples later
             u, self.u_pending = self.u_pending[0], [*self.u_pending[1:], u]
+        lugre = g.lugre_sigma0 > 0.0
         if self.x_obs is None:
             self.x_obs = [meas[0], 0.0, 0.0, meas[2], meas[3]]
         else:
             if g.obs_reset and start:
                 # start of motion: the stiction that d^ held at rest reverses with the motion
                 self.x_obs[2] = 0.0
-            self.x_obs = model_observer(self.x_obs, meas, u, h, cm,
-                                        omega, g.obs_lp, g.obs_F_c, g.obs_v_c,
-                                        g.obs_F_ff, v_d, g.obs_v_ff)
+            if lugre:  # the last sample's friction force held over the period, as a load
+                predicted = copy.copy(cm)
+                predicted.F_ext = cm.F_ext + self.F_fr
+                self.x_obs = model_observer(self.x_obs, meas, u, h, predicted, omega, g.obs_lp)
+            else:
+                self.x_obs = model_observer(self.x_obs, meas, u, h, cm,
+                                            omega, g.obs_lp, g.obs_F_c, g.obs_v_c,
+                                            g.obs_F_ff, v_d, g.obs_v_ff)
         y, v, d, p_P, p_N = self.x_obs
+        if lugre:
+            self.z_fr, F = lugre_step(self.z_fr, v, h, g.lugre_F_C, g.lugre_F_s, g.lugre_v_s,
+                                      g.lugre_sigma0, g.lugre_sigma1, g.lugre_sigma2)
+            self.F_fr, self.dF_fr = F, (F - self.F_fr) / h
+            return y, v, p_P, p_N, (cm.S_P * p_P - cm.S_N * p_N - F - cm.F_ext) / cm.M + d
         a = (cm.S_P * p_P - cm.S_N * p_N - cm.b * v - cm.F_ext) / cm.M + d
         if g.obs_F_c > 0.0 or g.obs_F_ff > 0.0:
             a -= observer_friction(v, v_d, g.obs_F_c, g.obs_F_ff, g.obs_v_c, g.obs_v_ff) / cm.M
@@ -1184,6 +1295,15 @@ class SlidingModeController:
         if abs(u_N) >= u_max and (self._eta_next - self.eta) * u_N < 0.0:
             return
         self.eta = self._eta_next
+
+
+def _friction_model(model, gains, observer):
+    """The model the controller uses: ``model`` without its viscous friction b v when the
+    observer's LuGre model (``gains.lugre_sigma0`` > 0, whose sigma2 v holds it) is on."""
+    if observer != "none" and gains.lugre_sigma0 > 0.0 and model.b != 0.0:
+        model = copy.copy(model)
+        model.b = 0.0
+    return model
 
 
 def _position_gains(law, gains):

@@ -359,6 +359,13 @@ def effects_for(fidelity):
 INTEGER_GAIN_RANGES = MappingProxyType({"diff_order": (1, 5), "obs_delay": (0, 50)})
 
 
+#: LuGre friction of the ``bench`` preset (Canudas de Wit et al. 1995): breakaway and Coulomb
+#: forces [N], Stribeck velocity [m/s], bristle stiffness [N/m], damping and viscous
+#: coefficients [N.s/m]; the defaults of BenchEffects and of the controller's friction model.
+LUGRE_PRESET = MappingProxyType({"F_s": 80.0, "F_C": 50.0, "v_s": 0.0096, "sigma0": 3e4,
+                                 "sigma1": 290.0, "sigma2": 77.0})
+
+
 @dataclass(frozen=True)
 class ControllerGains(_Validated):
     """Gains of the sliding-mode controller (paper, section III).
@@ -432,6 +439,24 @@ class ControllerGains(_Validated):
         0..50: the inputs issued are held back that many samples before they drive model (3)
         (the board's computation delay, the lines' transport delay and the spool's lag of
         a real bench; 0: at once, default) [-].
+    lugre_sigma0 : float
+        Bristle stiffness of a LuGre friction model in the observer [N/m] (0: none, default).
+        When > 0 the observer's prediction and acceleration estimate use the force
+        F^ = sigma0 z^ + sigma1 z^' + sigma2 v^ of a bristle state z^ driven by the estimated
+        velocity, instead of the nominal viscous friction b v and of obs_F_c / obs_F_ff, and
+        its rate F^' / M enters the jerk feedforward of (28). Its parameters are the
+        bench's, identified (:func:`pneumo_fmu.studies.commission.identify_lugre`); the
+        defaults are the ``bench`` preset's (:data:`LUGRE_PRESET`).
+    lugre_F_C, lugre_F_s : float
+        Coulomb and breakaway forces of that model [N], lugre_F_s >= lugre_F_C > 0.
+    lugre_v_s : float
+        Its Stribeck velocity [m/s].
+    lugre_sigma1, lugre_sigma2 : float
+        Its bristle damping and viscous coefficient [N.s/m].
+    allocate : float
+        1: when the position row of (27) asks u_N for more than its saturation, u_N stays
+        saturated and u_P takes the rest of the row, giving up the pressure reference for as
+        long; 0: never (default) [-].
     """
 
     lambda_: float = 20.0
@@ -459,6 +484,13 @@ class ControllerGains(_Validated):
     obs_omega_start: float = 0.0
     L_y_start: float = 0.0
     obs_delay: int = 0
+    lugre_sigma0: float = 0.0
+    lugre_F_C: float = LUGRE_PRESET["F_C"]
+    lugre_F_s: float = LUGRE_PRESET["F_s"]
+    lugre_v_s: float = LUGRE_PRESET["v_s"]
+    lugre_sigma1: float = LUGRE_PRESET["sigma1"]
+    lugre_sigma2: float = LUGRE_PRESET["sigma2"]
+    allocate: float = 0.0
 
     def __post_init__(self):
         for name in ("lambda_", "lambda_m", "lambda_M", "alpha", "k"):
@@ -482,6 +514,14 @@ class ControllerGains(_Validated):
         check_range("start_window", self.start_window, 0.0, low_open=False)
         check_range("obs_omega_start", self.obs_omega_start, 0.0, low_open=False)
         check_range("L_y_start", self.L_y_start, 0.0, low_open=False)
+        check_range("lugre_sigma0", self.lugre_sigma0, 0.0, low_open=False)
+        check_range("lugre_F_C", self.lugre_F_C, 0.0)
+        check_range("lugre_F_s", self.lugre_F_s, self.lugre_F_C, low_open=False)
+        check_range("lugre_v_s", self.lugre_v_s, 0.0)
+        check_range("lugre_sigma1", self.lugre_sigma1, 0.0, low_open=False)
+        check_range("lugre_sigma2", self.lugre_sigma2, 0.0, low_open=False)
+        if self.allocate not in (0.0, 1.0):
+            raise ValueError(f"parameter allocate = {self.allocate!r} is not 0 or 1")
         for name, (low, high) in INTEGER_GAIN_RANGES.items():
             value = getattr(self, name)
             check_range(name, value, low, high, low_open=False)
@@ -580,12 +620,12 @@ class BenchEffects(_Validated):
     thermal: int = 1
     h_wall: float = 25.0
     lugre: int = 1
-    F_s: float = 80.0
-    F_C: float = 50.0
-    v_s: float = 0.0096
-    sigma0: float = 3e4
-    sigma1: float = 290.0
-    sigma2: float = 77.0
+    F_s: float = LUGRE_PRESET["F_s"]
+    F_C: float = LUGRE_PRESET["F_C"]
+    v_s: float = LUGRE_PRESET["v_s"]
+    sigma0: float = LUGRE_PRESET["sigma0"]
+    sigma1: float = LUGRE_PRESET["sigma1"]
+    sigma2: float = LUGRE_PRESET["sigma2"]
     spool_order: int = 2
     f_spool: float = 140.0
     zeta_spool: float = 0.82
