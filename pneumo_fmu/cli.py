@@ -7,6 +7,7 @@ ends with a one-line message on stderr and a non-zero exit status, never a trace
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import signal
@@ -132,6 +133,12 @@ def build_parser():
     sim.add_argument("--gain", type=_key_values, action="append", default=None,
                      metavar="NAME=VALUE", help="change a controller gain of the preset "
                      f"({', '.join(_gain_names())})")
+    sim.add_argument("--commission", action="store_true",
+                     help="commission the controller on the plant first: one run in the "
+                     "reference engine, from which the plant's friction is identified into "
+                     "the observer (with the lines' delay and the allocation of a saturated "
+                     "u_N); the commissioned gains are printed to standard error, and an explicit "
+                     "--gain overrides them")
     sim.add_argument("--out", default=None, metavar="CSV", help="write the result as CSV")
     sim.add_argument("--plot", default=None, metavar="DIR", help="draw the figures into DIR")
     sim.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
@@ -239,14 +246,11 @@ def _config_from_args(args):
     from dataclasses import replace
 
     from .model.config import preset_config
-    from .model.params import BENCH_EFFECTS, INTEGER_GAIN_RANGES, BenchParameters, effects_for
+    from .model.params import BENCH_EFFECTS, BenchParameters, effects_for
 
     changes = _plant_changes(args.plant_param or (), args.plant)
     bench = BenchParameters().replace(**changes["plant"])
-    gains = {_GAIN_ALIASES.get(k, k): v for k, v in (args.gain or ())}
-    for name in INTEGER_GAIN_RANGES:
-        if name in gains and float(gains[name]).is_integer():
-            gains[name] = int(gains[name])  # a non-integer is refused by the gains
+    gains = _gain_changes(args)
     effects0, sensors0 = effects_for(args.plant)
     effects = effects0.replace(**changes["effects"]) if changes["effects"] else None
     bench_effects = (BENCH_EFFECTS.replace(**changes["bench_effects"])
@@ -305,6 +309,17 @@ def _check_output_path(option, value):
         raise UsageError(f"{option} {value} is a directory: give a CSV file name")
 
 
+def _gain_changes(args):
+    """``{gain name: value}`` of the --gain options."""
+    from .model.params import INTEGER_GAIN_RANGES
+
+    gains = {_GAIN_ALIASES.get(k, k): v for k, v in (args.gain or ())}
+    for name in INTEGER_GAIN_RANGES:
+        if name in gains and float(gains[name]).is_integer():
+            gains[name] = int(gains[name])  # a non-integer is refused by the gains
+    return gains
+
+
 def _cmd_simulate(args):
     _check_output_path("--out", args.out)
     if args.plot is not None and not args.plot.strip():
@@ -323,6 +338,18 @@ def _cmd_simulate(args):
     if args.isolated and args.engine != "ecos":
         raise UsageError(f"--isolated applies to the ecos engine, not {args.engine}")
     coupling = args.coupling or ("jacobi" if args.engine in jacobi_only else "gauss-seidel")
+    if args.commission:
+        from .studies.commission import COMMISSIONED_GAINS, commissioned
+
+        try:
+            config = commissioned(config)
+        except ValueError as exc:
+            raise UsageError(f"--commission: {exc}") from None
+        # an explicit --gain wins over the commissioned value
+        config = dataclasses.replace(config, gains=config.gains.replace(**_gain_changes(args)))
+        print("commissioned gains: " + " ".join(
+            f"--gain {n}={getattr(config.gains, n):.6g}" for n in COMMISSIONED_GAINS),
+            file=sys.stderr)
     if args.engine == "reference":
         from .engines.monolithic import simulate_reference
 

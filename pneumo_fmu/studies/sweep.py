@@ -144,6 +144,10 @@ def run_case(case, fmu_dir):
         from ..engines.master import co_simulate
 
         config, coupling = case_config(case.inputs)
+        if case.inputs.get("commission"):
+            from .commission import commissioned
+
+            config = commissioned(config)  # the friction identified from a first run
         metrics = co_simulate(config, fmu_dir, coupling).metrics
         row.update({k: float(v) for k, v in metrics.items()})
         bad = [k for k in _FINITE_METRICS if not math.isfinite(metrics.get(k, math.nan))]

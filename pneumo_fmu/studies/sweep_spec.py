@@ -15,6 +15,10 @@ fidelity, ``ideal``, ``realistic`` or ``bench``), ``coupling`` (``gauss-seidel``
 ``stop_time`` [s], ``Ts`` [s], ``y0`` [m]
     Run settings (:class:`~pneumo_fmu.model.config.SimulationConfig`); any other scalar
     field of SimulationConfig is a run setting under its own name too.
+``commission`` (true or false, default false)
+    Commission the case's controller on its plant before the case runs: one run in the
+    reference engine, from whose measurements the plant's friction is identified into the
+    observer (:func:`pneumo_fmu.studies.commission.commission`).
 ``plant.<name>`` (alias ``bench.<name>``)
     The true plant's bench (:class:`~pneumo_fmu.model.params.BenchParameters`), e.g. ``plant.M``
     [kg], ``plant.p_s`` [Pa, absolute], ``plant.leak`` [-].
@@ -114,6 +118,7 @@ _RUN_KEYS = {
     "stop_time": ("float", None),
     "Ts": ("float", None),
     "y0": ("float", None),
+    "commission": ("bool", None),
 }
 #: Other scalar settings of SimulationConfig are run keys too (validated by it).
 _CONFIG_GROUPS = ("plant", "gains", "bench", "nominal", "effects", "sensors", "trajectory",
@@ -125,7 +130,7 @@ for _f in fields(SimulationConfig):
         _RUN_KEYS[_f.name] = (_kind, None)
 _RUN_KEYS_OWN = ("preset", "law", "scenario", "fidelity", "coupling", "accel", "pressure_law",
                  "discretization", "equivalent_control", "differentiator", "stop_time", "Ts",
-                 "y0")
+                 "y0", "commission")
 _RUN_DEFAULTS = {"law": "twisting", "scenario": "tracking", "fidelity": "realistic",
                  "coupling": "gauss-seidel", "Ts": 1e-3}
 _GROUPS = {

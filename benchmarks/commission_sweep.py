@@ -1,0 +1,63 @@
+"""The 200 uncertain benches commissioned: pass rate, valve activity and how well the
+identification finds each bench's friction, in the reference engine.
+
+Each draw of ``examples/bench-uncertainty-continuous.toml`` is commissioned
+(``pneumo_fmu.studies.commission.commission``: a first run of the preset, the LuGre friction
+identified from it) and run again with the commissioned gains. ``--gain NAME=V`` changes
+those gains after commissioning (the retuning table of docs/bench.md).
+
+    python benchmarks/commission_sweep.py                                  # about 2.5 min
+    python benchmarks/commission_sweep.py --gain obs_omega=80 --gain L_y=70
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import multiprocessing
+
+import numpy as np
+from sweep_floor import BOUND_MM, _cases
+
+from pneumo_fmu.engines.monolithic import simulate_reference
+from pneumo_fmu.studies.commission import commission
+from pneumo_fmu.studies.sweep_spec import case_config
+
+IDENTIFIED = ("F_C", "F_s", "v_s", "sigma0")
+
+
+def _run(args):
+    inputs, changes = args
+    config, _ = case_config(inputs)
+    gains = commission(config).replace(**changes)
+    metrics = simulate_reference(dataclasses.replace(config, gains=gains)).metrics
+    truth = config.plant_bench_effects()
+    ratios = [getattr(gains, f"lugre_{n}") / getattr(truth, n) for n in IDENTIFIED]
+    return metrics["max_pos_error_mm"], metrics["tv_uN_V_per_s"], *ratios
+
+
+def _gain(text):
+    name, _, value = text.partition("=")
+    return name.strip(), float(value)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--gain", type=_gain, action="append", default=[], metavar="NAME=V")
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+    changes = dict(args.gain)
+    with multiprocessing.Pool(args.workers) as pool:
+        r = np.array(pool.map(_run, [(c, changes) for c in _cases()]))
+    error, tv, ratios = r[:, 0], r[:, 1], r[:, 2:]
+    print(f"commissioned{' with ' + str(changes) if changes else ''}: "
+          f"{100 * np.mean(error <= BOUND_MM):.1f} % within {BOUND_MM:g} mm "
+          f"({int(np.sum(error <= BOUND_MM))} of {len(error)}), median {np.median(error):.3f} mm,"
+          f" median TV u_N {np.median(tv):.0f} V/s")
+    within = np.mean(np.abs(ratios - 1.0) <= 0.25, axis=0)
+    print("identified within 25 % of the truth: " + ", ".join(
+        f"{n} {100 * w:.0f} %" for n, w in zip(IDENTIFIED, within, strict=True)))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,194 @@
+"""Commissioning: the LuGre friction identified from one run, the observer's LuGre model, the
+allocation of a saturated u_N, and the commissioned controller in the FMUs, sweeps and CLI."""
+
+import math
+
+import numpy as np
+import pytest
+
+from pneumo_fmu.engines.monolithic import simulate_reference
+from pneumo_fmu.model import control
+from pneumo_fmu.model.config import preset_config
+from pneumo_fmu.model.params import BENCH_EFFECTS, ControllerGains
+from pneumo_fmu.studies.commission import (
+    COMMISSIONED_GAINS,
+    commission,
+    commissioned,
+    identify_lugre,
+    line_delay,
+)
+
+#: a bench whose friction is far from the preset's (breakaway 1.4x, Coulomb 0.6x, Stribeck
+#: velocity 3x, bristles 10x stiffer)
+OFF_NOMINAL = BENCH_EFFECTS.replace(F_s=110.0, F_C=30.0, v_s=0.03, sigma0=3e5)
+
+
+@pytest.fixture(scope="module")
+def off_nominal_bench():
+    return preset_config("continuous", plant="bench", bench_effects=OFF_NOMINAL)
+
+
+@pytest.mark.parametrize(("effects", "tolerance"), [(BENCH_EFFECTS, 0.1), (OFF_NOMINAL, 0.25)])
+def test_identification_recovers_the_benchs_friction(effects, tolerance):
+    config = preset_config("continuous", plant="bench", bench_effects=effects)
+    found = identify_lugre(simulate_reference(config).data, config.nominal, config.Ts)
+    for name in ("F_C", "F_s", "v_s", "sigma0"):
+        assert found[f"lugre_{name}"] == pytest.approx(getattr(effects, name), rel=tolerance), name
+    assert found["lugre_sigma1"] == BENCH_EFFECTS.sigma1  # kept, not identified
+
+
+@pytest.mark.parametrize(("window", "stop_time", "match"), [
+    (30, 8.0, "window = 30 must be an odd number"),
+    (5, 8.0, "window = 5 must be an odd"),
+    (31, 0.2, "too short to identify the friction"),
+])
+def test_identification_refuses_a_bad_filter_or_a_short_run(window, stop_time, match):
+    config = preset_config("continuous", plant="bench", stop_time=stop_time)
+    data = simulate_reference(config).data
+    with pytest.raises(ValueError, match=match):
+        identify_lugre(data, config.nominal, config.Ts, window=window)
+
+
+def test_line_delay_counts_the_board_and_the_lines():
+    bench = preset_config("continuous", plant="bench")
+    # 1 board period + 1.4 m / 343 m/s = 4.1 ms
+    assert line_delay(bench) == 1 + 4
+    assert line_delay(preset_config("continuous", plant="realistic")) == 0
+    long = preset_config("continuous", plant="bench",
+                         bench_effects=BENCH_EFFECTS.replace(line_L=3.0, comp_delay=0))
+    assert line_delay(long) == 9
+
+
+def test_commissioning_needs_the_observer():
+    with pytest.raises(ValueError, match="observer 'none'"):
+        commission(preset_config("paper", plant="bench"))
+
+
+def test_the_commissioned_controller_keeps_an_off_nominal_bench(off_nominal_bench):
+    before = simulate_reference(off_nominal_bench).metrics
+    config = commissioned(off_nominal_bench)
+    after = simulate_reference(config).metrics
+    assert config.gains.allocate == 1.0 and config.gains.lugre_sigma0 > 0.0
+    assert config.gains.obs_delay == line_delay(off_nominal_bench)
+    assert before["max_pos_error_mm"] > 3.0  # 3.04 mm with the nominal friction
+    assert after["max_pos_error_mm"] < 1.5  # 1.28 mm
+    assert after["tv_uN_V_per_s"] < 300.0
+
+
+def test_lugre_step_is_stable_where_euler_is_not():
+    z, F = 0.0, 0.0
+    for _ in range(200):  # h sigma0 |v| / g = 1e-3 * 1e6 * 0.1 / 50 = 2: Euler's limit
+        z, F = control.lugre_step(z, 0.1, 1e-3, 50.0, 80.0, 0.01, 1e6, 290.0, 77.0)
+    assert z == pytest.approx(50.0 / 1e6, rel=1e-12)
+    assert F == pytest.approx(50.0 + 77.0 * 0.1, rel=1e-9)
+
+
+@pytest.mark.parametrize("u_N", [12.0, -15.0])
+def test_allocation_solves_the_position_row_with_u_N_saturated(u_N):
+    cm = control.ControllerModel()
+    y, p_P, p_N, r1 = 0.01, 4e5, 3e5, 2.0e3
+    u_P, u_N_out = control.allocate_saturated(r1, 1.0, u_N, y, p_P, p_N, cm)
+    assert u_N_out == math.copysign(cm.u_max, u_N)
+    V_P, V_N = control.chamber_volumes(y, cm)
+    vm = cm.valve
+    B11 = cm.S_P / cm.M * cm.krT * vm.psi(p_P, u_P > 0.0) / V_P
+    B12 = -cm.krT * cm.S_N * vm.psi(p_N, u_N_out > 0.0) / (cm.M * V_N)
+    assert B11 * u_P + B12 * u_N_out == pytest.approx(r1, rel=1e-12)
+    assert control.allocate_saturated(r1, 1.0, 9.0, y, p_P, p_N, cm) == (1.0, 9.0)
+
+
+@pytest.mark.parametrize(("changes", "match"), [
+    ({"lugre_F_s": 40.0}, "lugre_F_s = 40.0 is outside"),
+    ({"lugre_sigma0": -1.0}, "lugre_sigma0 = -1.0 is outside"),
+    ({"lugre_v_s": 0.0}, "lugre_v_s = 0.0 is outside"),
+    ({"allocate": 0.5}, "allocate = 0.5 is not 0 or 1"),
+])
+def test_bad_friction_gains_are_refused(changes, match):
+    with pytest.raises(ValueError, match=match):
+        ControllerGains(**changes)
+
+
+def test_the_controller_state_holds_the_bristles(off_nominal_bench):
+    config = commissioned(off_nominal_bench)
+    ctrl = config.make_controller()
+    plant = config.make_plant()
+    ref = (0.0, 0.05, 0.0, 0.0, 3e5, 0.0)  # moving: the bristles deflect
+    for _ in range(300):
+        u = ctrl.step(plant.measured, ref)
+        plant.step(u[0], u[1], config.Ts)
+    state = ctrl.get_state()
+    assert state["z_fr"] != 0.0 and state["F_fr"] != 0.0
+    measured, first = [], []
+    for _ in range(5):
+        measured.append(plant.measured)
+        first.append(ctrl.step(plant.measured, ref))
+        plant.step(first[-1][0], first[-1][1], config.Ts)
+    ctrl.reset()
+    ctrl.set_state(state)
+    again = [ctrl.step(m, ref) for m in measured]
+    assert again == first
+
+
+def test_fmu_engine_reproduces_the_commissioned_controller(fmu_dir, off_nominal_bench):
+    from pneumo_fmu.engines.master import co_simulate
+
+    config = commissioned(off_nominal_bench)
+    ref = simulate_reference(config).metrics
+    fmu = co_simulate(config, fmu_dir, "gauss-seidel").metrics
+    for key, value in ref.items():
+        assert fmu[key] == pytest.approx(value, rel=1e-9, abs=1e-300), key
+
+
+def test_a_sweep_case_commissions_its_controller(fmu_dir):
+    pytest.importorskip("distributed")
+    from pneumo_fmu.engines.master import co_simulate
+    from pneumo_fmu.studies.sweep import run_case
+    from pneumo_fmu.studies.sweep_spec import case_config
+
+    inputs = {"preset": "continuous", "fidelity": "bench", "stop_time": 3.0,
+              "bench_effects.F_s": 110.0, "bench_effects.F_C": 30.0, "commission": True}
+    row = run_case(inputs, fmu_dir)
+    assert row["status"] == "ok", row["error"]
+    config, coupling = case_config(inputs)
+    expected = co_simulate(commissioned(config), fmu_dir, coupling).metrics
+    plain = co_simulate(config, fmu_dir, coupling).metrics
+    assert row["max_pos_error_mm"] == expected["max_pos_error_mm"]
+    assert row["max_pos_error_mm"] != plain["max_pos_error_mm"]
+
+
+def test_cli_simulate_commission_prints_the_gains(capsys):
+    from pneumo_fmu.cli import main
+
+    assert main(["simulate", "--engine", "reference", "--preset", "continuous", "--plant",
+                 "bench", "--stop-time", "3", "--commission", "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert "commissioned gains: --gain lugre_sigma0=" in err
+    assert all(f"--gain {n}=" in err for n in COMMISSIONED_GAINS)
+    assert np.isfinite(__import__("json").loads(out)["max_pos_error_mm"])
+    assert main(["simulate", "--engine", "reference", "--preset", "continuous", "--plant",
+                 "bench", "--stop-time", "3", "--commission", "--gain", "obs_omega=70"]) == 0
+    err = capsys.readouterr().err
+    assert "--gain obs_omega=70 " in err and "--gain obs_omega=60" not in err  # --gain wins
+
+
+def test_cli_commission_without_the_observer_is_a_usage_error(capsys):
+    from pneumo_fmu.cli import main
+
+    assert main(["simulate", "--engine", "reference", "--preset", "paper", "--plant", "bench",
+                 "--stop-time", "1", "--commission"]) == 2
+    assert "--commission: commissioning identifies a friction model" in capsys.readouterr().err
+
+
+def test_the_commissioned_example_draws_the_same_benches():
+    from pathlib import Path
+
+    from pneumo_fmu.studies.sweep_spec import expand_cases, load_spec
+
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    base = load_spec(examples / "bench-uncertainty-continuous.toml")
+    spec = load_spec(examples / "bench-uncertainty-continuous-commissioned.toml")
+    assert spec.random == base.random and spec.samples == base.samples
+    cases = expand_cases(spec).cases
+    assert len(cases) == 200 and all(c.inputs["commission"] is True for c in cases)
+    assert [c.inputs["bench_effects.F_s"] for c in cases] == [
+        c.inputs["bench_effects.F_s"] for c in expand_cases(base).cases]
