@@ -89,21 +89,12 @@ class LuGreState:
         self.p, self.z = params, 0.0
 
     def force(self, v, h):
-        """Friction force [N] after advancing z over ``h`` [s] at velocity ``v`` [m/s].
-
-        dz/dt = v - a z with a = sigma0 |v| / g(v) is linear in z for a held v: its exact
-        solution tends to z_ss = v / a with the rate a, stable for any stiffness.
-        """
+        """Friction force [N] after advancing z over ``h`` [s] at velocity ``v`` [m/s]
+        (:func:`~pneumo_fmu.model.control.lugre_step`, the controller's own update)."""
         p = self.p
-        r = v / p.v_s
-        g = p.F_C + (p.F_s - p.F_C) * math.exp(-(r * r))
-        a = p.sigma0 * abs(v) / g
-        z0 = self.z
-        if a > 0.0:
-            z_ss = v / a
-            self.z = z_ss + (z0 - z_ss) * math.exp(-a * h)
-        dz = (self.z - z0) / h
-        return p.sigma0 * self.z + p.sigma1 * dz + p.sigma2 * v
+        self.z, force = control.lugre_step(self.z, v, h, p.F_C, p.F_s, p.v_s, p.sigma0,
+                                           p.sigma1, p.sigma2)
+        return force
 
 
 def _lugre_params(friction, effects, perturb, seed):
@@ -155,13 +146,9 @@ class _Oracle:
 
     def decouple(self, r1, r2, y, p_P, p_N, cm, _orig=control.decouple):
         u_P, u_N = _orig(r1, r2, y, p_P, p_N, cm)
-        if not self.allocate or abs(u_N) <= cm.u_max:
+        if not self.allocate:
             return u_P, u_N
-        u_N = math.copysign(cm.u_max, u_N)
-        V_P, V_N = control.chamber_volumes(y, cm)
-        vm = cm.valve
-        rest = r1 + cm.krT * cm.S_N * vm.psi(p_N, u_N > 0.0) / (cm.M * V_N) * u_N
-        return rest / (cm.S_P / cm.M * cm.krT * vm.psi(p_P, rest > 0.0) / V_P), u_N
+        return control.allocate_saturated(r1, u_P, u_N, y, p_P, p_N, cm)
 
 
 @contextlib.contextmanager
