@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import copy
 import dataclasses
 import json
 import math
@@ -52,6 +51,7 @@ from pneumo_fmu.model.benchplant import bench_force
 from pneumo_fmu.model.config import RESULT_FIELDS, RunResult, result_dtype
 from pneumo_fmu.model.params import BENCH_EFFECT_GROUPS, BENCH_EFFECTS
 from pneumo_fmu.model.reference import reference
+from pneumo_fmu.studies.commission import line_delay
 from pneumo_fmu.studies.sweep_spec import case_config
 
 LUGRE = tuple(n for n in BENCH_EFFECT_GROUPS["friction"] if n != "lugre")
@@ -82,26 +82,10 @@ CONFIGURATIONS = (
 )
 
 
-class LuGreState:
-    """A LuGre bristle state z [m] advanced on a velocity held over each sample."""
-
-    def __init__(self, params):
-        self.p, self.z = params, 0.0
-
-    def force(self, v, h):
-        """Friction force [N] after advancing z over ``h`` [s] at velocity ``v`` [m/s]
-        (:func:`~pneumo_fmu.model.control.lugre_step`, the controller's own update)."""
-        p = self.p
-        self.z, force = control.lugre_step(self.z, v, h, p.F_C, p.F_s, p.v_s, p.sigma0,
-                                           p.sigma1, p.sigma2)
-        return force
-
-
 def _lugre_params(friction, effects, perturb, seed):
-    """The LuGre parameters the controller believes, or None (the plant's force)."""
-    if friction == "plant":
-        return None
-    if friction == "nominal":
+    """The LuGre parameters the controller believes (the ``bench`` preset's for ``plant``,
+    whose force replaces the model's)."""
+    if friction in ("nominal", "plant"):
         return BENCH_EFFECTS
     names = LUGRE if friction == "true" else friction
     values = {n: getattr(effects, n) for n in names}
@@ -113,87 +97,51 @@ def _lugre_params(friction, effects, perturb, seed):
     return BENCH_EFFECTS.replace(**merged)
 
 
-class _Oracle:
-    """The friction the controller is told, and the hooks that use it."""
-
-    def __init__(self, ctrl, lugre, allocate):
-        self.ctrl, self.lugre, self.allocate = ctrl, lugre, allocate
-        self.F = self.dF = self.F_plant = 0.0
-
-    def observe(self, meas, h, v_d, start=False, in_window=False):
-        """``SlidingModeController._observe`` with the told friction instead of b v."""
-        ctrl = self.ctrl
-        cm, g = ctrl.model, ctrl.gains
-        omega = g.obs_omega_start if in_window and g.obs_omega_start > 0.0 else g.obs_omega
-        u = ctrl.outputs[:2]
-        if ctrl.u_pending:
-            u, ctrl.u_pending = ctrl.u_pending[0], [*ctrl.u_pending[1:], u]
-        if ctrl.x_obs is None:
-            ctrl.x_obs = [meas[0], 0.0, 0.0, meas[2], meas[3]]
-        else:  # the friction of the last sample held over the period, as F_ext
-            predicted = copy.copy(cm)
-            predicted.F_ext = cm.F_ext + self.F
-            ctrl.x_obs = control.model_observer(ctrl.x_obs, meas, u, h, predicted, omega,
-                                                g.obs_lp)
-        y, v, d, p_P, p_N = ctrl.x_obs
-        F = self.F_plant if self.lugre is None else self.lugre.force(v, h)
-        self.F, self.dF = F, (F - self.F) / h
-        return y, v, p_P, p_N, (cm.S_P * p_P - cm.S_N * p_N - F - cm.F_ext) / cm.M + d
-
-    def feedback_A(self, y, v, a, p_P, p_N, ref, lam, cm, _orig=control.feedback_A):
-        A1, A2 = _orig(y, v, a, p_P, p_N, ref, lam, cm)
-        return A1 + self.dF / cm.M, A2
-
-    def decouple(self, r1, r2, y, p_P, p_N, cm, _orig=control.decouple):
-        u_P, u_N = _orig(r1, r2, y, p_P, p_N, cm)
-        if not self.allocate:
-            return u_P, u_N
-        return control.allocate_saturated(r1, u_P, u_N, y, p_P, p_N, cm)
-
-
 @contextlib.contextmanager
-def _hooks(oracle):
-    """The oracle's feedback and decoupling in the control module, for one run."""
-    saved = control.feedback_A, control.decouple
-    control.feedback_A, control.decouple = oracle.feedback_A, oracle.decouple
+def _plant_friction(plant):
+    """The controller's LuGre model replaced, for one run, by the plant's own force."""
+    saved = control.lugre_step
+
+    def told(z, v, h, *params):
+        return z, bench_force(plant.x[1], plant.x[12], plant.const)[0]
+
+    control.lugre_step = told
     try:
         yield
     finally:
-        control.feedback_A, control.decouple = saved
+        control.lugre_step = saved
 
 
 def simulate(inputs, friction=None, exact_delay=False, allocate=False, perturb=0.0,
              gains=None):
     """``(config, result rows)`` of one draw under one configuration (the module docstring);
-    ``gains``: changes of the preset's gains."""
+    ``gains``: changes of the preset's gains.
+
+    The friction, the delay and the allocation are the controller's own options
+    (``lugre_*``, ``obs_delay``, ``allocate`` of ControllerGains); the ``plant`` friction
+    replaces its LuGre model by the plant's force.
+    """
     config, _ = case_config(inputs)
-    if gains:
-        config = dataclasses.replace(config, gains=config.gains.replace(**gains))
-    plant = config.make_plant()
+    changes = dict(gains or {})
     if exact_delay:
-        delay = config.plant_bench_effects().comp_delay + round(plant.const.delay / config.Ts)
-        config = dataclasses.replace(config, gains=config.gains.replace(obs_delay=int(delay)))
-    model = config.controller_model()
+        changes["obs_delay"] = line_delay(config)
+    if allocate:
+        changes["allocate"] = 1.0
     if friction is not None:
-        model = copy.copy(model)
-        model.b = 0.0  # the told friction holds the viscous part (sigma2 v)
-    ctrl = config.make_controller(model)
-    oracle = _Oracle(ctrl, None, allocate)
-    if friction is not None:
-        params = _lugre_params(friction, config.bench_effects, perturb,
-                               int(inputs["sensors.seed"]))
-        oracle.lugre = None if params is None else LuGreState(params)
-        ctrl._observe = oracle.observe
+        params = _lugre_params(friction, config.plant_bench_effects(), perturb,
+                               int(inputs.get("sensors.seed", 0)))
+        changes.update({f"lugre_{n}": getattr(params, n) for n in LUGRE})
+    config = dataclasses.replace(config, gains=config.gains.replace(**changes))
+    plant = config.make_plant()
+    ctrl = config.make_controller()
     tp = config.trajectory_params()
     Ts, n = config.Ts, config.n_steps
     out = np.empty((n + 1, len(RESULT_FIELDS)))
     u = ctrl.outputs
-    with _hooks(oracle):
+    with _plant_friction(plant) if friction == "plant" else contextlib.nullcontext():
         for k in range(n + 1):  # the loop of simulate_reference
             ref = reference((k - 1) * Ts + Ts if k else 0.0, tp)
             if k < n:
-                if friction == "plant":
-                    oracle.F_plant = bench_force(plant.x[1], plant.x[12], plant.const)[0]
                 u = ctrl.step(plant.measured, ref)
             x = plant.x
             out[k] = (k * Ts, x[0], x[1], plant.acceleration, x[2], x[3], *plant.measured,

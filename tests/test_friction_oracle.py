@@ -1,6 +1,6 @@
 """The friction oracle of ``python benchmarks/friction_oracle.py``: its loop is the reference
-engine's, its LuGre state is the plant's friction, and it leaves the control module as it
-found it."""
+engine's, the controller's LuGre state settles on the plant's friction, and the oracle leaves
+the control module as it found it."""
 
 import importlib.util
 import math
@@ -49,16 +49,18 @@ def test_told_the_friction_the_draw_is_kept(oracle, draw):
     assert error < 1.0  # 4.85 mm under the preset
     # the hooks are gone after the run
     assert control.feedback_A.__module__ == control.decouple.__module__ == control.__name__
+    assert control.lugre_step.__module__ == control.__name__
 
 
 @pytest.mark.parametrize("v", [-0.2, -0.01, 0.003, 0.05])
-def test_the_lugre_state_settles_on_the_plants_friction_with_stiff_bristles(oracle, v):
+def test_the_lugre_state_settles_on_the_plants_friction_with_stiff_bristles(v):
     params = BENCH_EFFECTS.replace(sigma0=1e6)
     const = BenchConstants(BenchParameters(), RealisticEffects(), params)
-    state = oracle.LuGreState(params)
+    z = 0.0
     for _ in range(2000):  # 2 s at 1 ms: explicit Euler diverges here (h sigma0 |v| / g > 2)
-        force = state.force(v, 1e-3)
-    f_plant, dz = bench_force(v, state.z, const)
+        z, force = control.lugre_step(z, v, 1e-3, params.F_C, params.F_s, params.v_s,
+                                      params.sigma0, params.sigma1, params.sigma2)
+    f_plant, dz = bench_force(v, z, const)
     assert abs(dz) < 1e-12
     assert force == pytest.approx(f_plant, rel=1e-9)
     g = params.F_C + (params.F_s - params.F_C) * math.exp(-((v / params.v_s) ** 2))

@@ -804,7 +804,7 @@ def implicit_super_twisting_sigma(x1, x2, z, c, k, h):
 
 
 def model_observer(xh, meas, u, h, cm, omega, l_p, F_c=0.0, v_c=0.01, F_ff=0.0, v_d=0.0,
-                   v_ff=0.01):
+                   v_ff=0.01, F_load=0.0):
     """One sample of the high-gain observer of model (3) driven by the known inputs.
 
     The estimate xh = (y^, v^, d^, p_P^, p_N^) is predicted over the last hold period with
@@ -851,6 +851,9 @@ def model_observer(xh, meas, u, h, cm, omega, l_p, F_c=0.0, v_c=0.01, F_ff=0.0, 
         Desired velocity [m/s] (used only when F_ff > 0).
     v_ff : float
         Velocity scale of the feedforward [m/s].
+    F_load : float
+        A known force on the rod held over the period [N], added to F_ext in the prediction
+        (the force of the controller's LuGre friction model; 0: none).
 
     Returns
     -------
@@ -861,7 +864,7 @@ def model_observer(xh, meas, u, h, cm, omega, l_p, F_c=0.0, v_c=0.01, F_ff=0.0, 
     u_P, u_N = u
     V_P, V_N = chamber_volumes(y, cm)
     vm = cm.valve
-    a = (cm.S_P * p_P - cm.S_N * p_N - cm.b * v - cm.F_ext) / cm.M + d
+    a = (cm.S_P * p_P - cm.S_N * p_N - cm.b * v - (cm.F_ext + F_load)) / cm.M + d
     if F_c > 0.0 or F_ff > 0.0:
         a -= observer_friction(v, v_d, F_c, F_ff, v_c, v_ff) / cm.M
     dp_P = cm.krT / V_P * (vm.phi_of(p_P) + vm.psi(p_P, u_P > 0.0) * u_P) \
@@ -976,7 +979,9 @@ class SlidingModeController:
         self.equivalent_control = equivalent_control
         self.differentiator = differentiator
         self.observer = observer
-        self.model = _friction_model(self.nominal_model, self.gains, observer)
+        #: True when the observer runs the LuGre friction model of ``gains.lugre_sigma0``
+        self.lugre = observer != "none" and self.gains.lugre_sigma0 > 0.0
+        self.model = _friction_model(self.nominal_model, self.lugre)
         self.st_gains = super_twisting_gains(self.gains.L_p, self.gains.st_margin)
         #: gains of the continuous position law (None for the paper's laws), and those of
         #: its start-of-motion window (from L_y_start)
@@ -1105,7 +1110,8 @@ class SlidingModeController:
         start_gains = _start_gains(self.law, gains, position_gains)
         self.st_gains = super_twisting_gains(gains.L_p, gains.st_margin)
         self.gains = gains
-        self.model = _friction_model(self.nominal_model, gains, self.observer)
+        self.lugre = self.observer != "none" and gains.lugre_sigma0 > 0.0
+        self.model = _friction_model(self.nominal_model, self.lugre)
         self.position_gains, self.start_gains = position_gains, start_gains
         self.native = self._compiled()
 
@@ -1181,7 +1187,7 @@ class SlidingModeController:
             w1 -= alpha_term(y, v, p_P, p_N, cm)
             w2 -= Phi_term(y, p_P, cm)
         A1, A2 = feedback_A(y, v, a, p_P, p_N, ref, lam, cm)
-        if self.observer != "none" and g.lugre_sigma0 > 0.0:
+        if self.lugre:
             A1 += self.dF_fr / cm.M  # the friction's rate, which the jerk of y'' carries
         u_P, u_N = decouple(A1 + w1, A2 + w2, y, p_P, p_N, cm)
         if g.allocate:
@@ -1249,29 +1255,29 @@ class SlidingModeController:
         u = self.outputs[:2]  # issued at the last sample, held over the last period
         if self.u_pending:  # ... but reaching the chambers obs_delay samples later
             u, self.u_pending = self.u_pending[0], [*self.u_pending[1:], u]
-        lugre = g.lugre_sigma0 > 0.0
         if self.x_obs is None:
             self.x_obs = [meas[0], 0.0, 0.0, meas[2], meas[3]]
         else:
             if g.obs_reset and start:
                 # start of motion: the stiction that d^ held at rest reverses with the motion
                 self.x_obs[2] = 0.0
-            if lugre:  # the last sample's friction force held over the period, as a load
-                predicted = copy.copy(cm)
-                predicted.F_ext = cm.F_ext + self.F_fr
-                self.x_obs = model_observer(self.x_obs, meas, u, h, predicted, omega, g.obs_lp)
+            if self.lugre:  # the last sample's friction force held over the period, as a load
+                self.x_obs = model_observer(self.x_obs, meas, u, h, cm, omega, g.obs_lp,
+                                            F_load=self.F_fr)
             else:
                 self.x_obs = model_observer(self.x_obs, meas, u, h, cm,
                                             omega, g.obs_lp, g.obs_F_c, g.obs_v_c,
                                             g.obs_F_ff, v_d, g.obs_v_ff)
         y, v, d, p_P, p_N = self.x_obs
-        if lugre:
-            self.z_fr, F = lugre_step(self.z_fr, v, h, g.lugre_F_C, g.lugre_F_s, g.lugre_v_s,
-                                      g.lugre_sigma0, g.lugre_sigma1, g.lugre_sigma2)
-            self.F_fr, self.dF_fr = F, (F - self.F_fr) / h
-            return y, v, p_P, p_N, (cm.S_P * p_P - cm.S_N * p_N - F - cm.F_ext) / cm.M + d
-        a = (cm.S_P * p_P - cm.S_N * p_N - cm.b * v - cm.F_ext) / cm.M + d
-        if g.obs_F_c > 0.0 or g.obs_F_ff > 0.0:
+        if self.lugre:
+            self.z_fr, friction = lugre_step(self.z_fr, v, h, g.lugre_F_C, g.lugre_F_s,
+                                             g.lugre_v_s, g.lugre_sigma0, g.lugre_sigma1,
+                                             g.lugre_sigma2)
+            self.F_fr, self.dF_fr = friction, (friction - self.F_fr) / h
+        else:
+            friction = cm.b * v
+        a = (cm.S_P * p_P - cm.S_N * p_N - friction - cm.F_ext) / cm.M + d
+        if not self.lugre and (g.obs_F_c > 0.0 or g.obs_F_ff > 0.0):
             a -= observer_friction(v, v_d, g.obs_F_c, g.obs_F_ff, g.obs_v_c, g.obs_v_ff) / cm.M
         return y, v, p_P, p_N, a
 
@@ -1297,10 +1303,10 @@ class SlidingModeController:
         self.eta = self._eta_next
 
 
-def _friction_model(model, gains, observer):
+def _friction_model(model, lugre):
     """The model the controller uses: ``model`` without its viscous friction b v when the
-    observer's LuGre model (``gains.lugre_sigma0`` > 0, whose sigma2 v holds it) is on."""
-    if observer != "none" and gains.lugre_sigma0 > 0.0 and model.b != 0.0:
+    observer's LuGre model (whose sigma2 v holds it) is on."""
+    if lugre and model.b != 0.0:
         model = copy.copy(model)
         model.b = 0.0
     return model
