@@ -6,7 +6,7 @@ Layout of a results folder, a Parquet dataset that ``pandas.read_parquet(RESULTS
     RESULTS/
         _sweep.json                    the spec and the case count (rewritten on resume)
         part-000001-1a2b3c4d.parquet   rows, one file per flush, each written atomically
-        .lock                          held by the sweep that writes (its pid)
+        .lock                          flock-ed by the sweep that writes (its pid)
     RESULTS.csv                        all rows so far (with ``csv=True``), beside the
                                        folder, rewritten atomically at each flush
 
@@ -19,6 +19,7 @@ again.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import tempfile
@@ -243,7 +244,7 @@ class ResultStore:
         self.flush_seconds = float(flush_seconds)
         self._buffer = []
         self._since = None
-        self._locked = False
+        self._lock_fd = None
         self.rows_written = 0
 
     def open(self, meta, resume=False):
@@ -320,34 +321,37 @@ class ResultStore:
             return {}
 
     def _lock(self):
-        lock = self.folder / LOCK_FILE
-        for _ in range(2):
+        """Take the folder's lock: an exclusive ``flock`` on its lock file, held while open.
+
+        The kernel drops the lock when its holder exits, however it exits, so a lock file
+        left by a dead sweep is free without anyone deleting it, and no two processes can
+        both hold it (the pid in the file is for the message only).
+        """
+        path = self.folder / LOCK_FILE
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_RDWR, 0o644)
+        except OSError as exc:
+            raise OSError(f"cannot write into {self.folder}: {exc.strerror or exc}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
             try:
-                fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            except FileExistsError:
-                try:
-                    pid = int(lock.read_text().strip() or 0)
-                except (OSError, ValueError):
-                    pid = 0
-                if pid and pid != os.getpid() and _alive(pid):
-                    raise FileExistsError(
-                        f"another sweep (pid {pid}) is writing {self.folder}; wait for it or "
-                        f"remove {lock} if it is gone"
-                    ) from None
-                lock.unlink(missing_ok=True)  # stale lock of a dead sweep
-                continue
-            except OSError as exc:
-                raise OSError(f"cannot write into {self.folder}: {exc.strerror or exc}") from None
-            with os.fdopen(fd, "w") as f:
-                f.write(str(os.getpid()))
-            self._locked = True
-            return
-        raise FileExistsError(f"cannot lock {self.folder}")
+                pid = os.read(fd, 32).decode("ascii", "replace").strip()
+            finally:
+                os.close(fd)
+            holder = f" (pid {pid})" if pid.isdigit() else ""
+            raise FileExistsError(
+                f"another sweep{holder} is writing {self.folder}; wait for it to finish"
+            ) from None
+        os.ftruncate(fd, 0)
+        os.write(fd, str(os.getpid()).encode("ascii"))
+        self._lock_fd = fd
 
     def _unlock(self):
-        if self._locked:
-            (self.folder / LOCK_FILE).unlink(missing_ok=True)
-            self._locked = False
+        if self._lock_fd is not None:
+            fd, self._lock_fd = self._lock_fd, None
+            os.ftruncate(fd, 0)
+            os.close(fd)  # closing the last descriptor releases the flock
 
     def add(self, row):
         """Buffer one row; write a part if the buffer is full or old enough."""
@@ -400,13 +404,3 @@ class ResultStore:
 
     def __exit__(self, *exc):
         self.close()
-
-
-def _alive(pid):
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
