@@ -1,4 +1,4 @@
-"""Bad input, clear failure, nothing lost: each FMU and the CLI (issue 4)."""
+"""Bad input, clear failure, nothing lost: each FMU and the CLI."""
 
 import math
 import re

@@ -1,4 +1,4 @@
-"""Beyond the paper (issue 6): super-twisting, implicit laws, equivalent control, Levant's
+"""Beyond the paper: super-twisting, implicit laws, equivalent control, Levant's
 differentiator, and the chattering-free configuration on the realistic plant."""
 
 import math

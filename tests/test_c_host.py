@@ -1,4 +1,4 @@
-"""A host with no Python in it (issue 4, item 3).
+"""A host with no Python in it.
 
 ``tests/c_host/fmu_host.c`` is a small C FMI 2.0 co-simulation importer. It is compiled here
 with the system C compiler against fmpy's bundled FMI headers, loads the plant FMU's shared

@@ -1,5 +1,5 @@
 """The FMI 2.0 calling rules: a call the FMU cannot honour is refused with a message naming
-the call and the state, never answered OK (issue 15; docs/fmus.md, "Calling rules")."""
+the call and the state, never answered OK (docs/fmus.md, "Calling rules")."""
 
 import json
 import math

@@ -56,7 +56,7 @@ def _links(path):
 
 
 @pytest.mark.parametrize("doc", ["README.md", *sorted(p.relative_to(ROOT).as_posix()
-                                                       for p in DOCS.glob("*.md"))])
+                                                       for p in DOCS.rglob("*.md"))])
 def test_relative_links_resolve(doc):
     path = ROOT / doc
     missing = [t for t in _links(path) if t and not (path.parent / t).exists()]

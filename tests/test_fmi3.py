@@ -1,4 +1,4 @@
-"""The FMI 3.0 variants (issue 16): the same tables, the same runs bit for bit, in fmpy's
+"""The FMI 3.0 variants: the same tables, the same runs bit for bit, in fmpy's
 FMU3Slave and in ecos."""
 
 import hashlib

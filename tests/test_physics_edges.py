@@ -1,4 +1,4 @@
-"""The plant at the edges of every accepted parameter range against scipy's Radau (issue 15).
+"""The plant at the edges of every accepted parameter range against scipy's Radau.
 
 Each parameter of the bench, of the plant effects and of the sensing chain's filter is set
 to each end of its accepted range (``params.BENCH_RANGES``, ``EFFECT_RANGES``,

@@ -1,4 +1,4 @@
-"""Seeds, run lengths, output paths, interrupts and threads (issue 15)."""
+"""Seeds, run lengths, output paths, interrupts and threads."""
 
 import os
 import signal

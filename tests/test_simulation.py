@@ -1,4 +1,4 @@
-"""The issue's must-show figures, measured through the CLI and the reference engine."""
+"""The paper's laws within their bounds, measured through the CLI and the reference engine."""
 
 import json
 

@@ -1,6 +1,5 @@
 """The friction feedforward of the observer and the preset continuous on the bench plant,
-and the air floor of a leaking three-way valve (issue: continuous valve commands and
-the air the second degree of freedom can save, second part)."""
+and the air floor of a leaking three-way valve."""
 
 import dataclasses
 from pathlib import Path

@@ -197,7 +197,7 @@ def test_case_config_refuses_an_unknown_preset():
         case_config({"preset": "nope"})
 
 
-def test_examples_expand_as_the_issue_asks():
+def test_examples_expand_over_their_documented_ranges():
     spec = load_spec(EXAMPLES / "robustness.toml")
     cases = expand_cases(spec).cases
     assert len(cases) >= 200

@@ -1,5 +1,5 @@
 """Long sweeps do not die silently; resumes never mix two specs; a damaged results folder is
-named, not a traceback (issue 15)."""
+named, not a traceback."""
 
 from __future__ import annotations
 

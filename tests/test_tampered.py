@@ -1,5 +1,5 @@
 """Tampered FMUs are refused before they are loaded; validate survives an FMU that ends its
-process (issue 15)."""
+process."""
 
 import hashlib
 import json
