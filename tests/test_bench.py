@@ -172,6 +172,11 @@ def test_the_one_effect_at_a_time_command_prints_every_row(capsys):
     for name in BENCH_EFFECT_GROUPS:
         assert f"realistic + {name}" in out and f"bench without {name}" in out
     assert out.count("paper (experiment)") == 2
+    # docs/bench.md shows the table as the command prints it: regenerate the page's block
+    # from `pneumo-fmu bench-effects` when a change moves a figure
+    table = out.split("\n", 1)[1]
+    page = (Path(__file__).resolve().parent.parent / "docs" / "bench.md").read_text()
+    assert table in page, "docs/bench.md's one-effect table differs from pneumo-fmu bench-effects"
 
 
 def test_the_band_gives_percentiles_and_the_papers_place(tmp_path):
