@@ -95,7 +95,6 @@ __all__ = [
     "bench_acceleration",
     "integrate_segment",
     "integrate_segment_python",
-    "integrate_period",
     "integrate_period_python",
     "play",
     "BenchPlant",
@@ -317,15 +316,6 @@ def integrate_segment(x, w_P, w_N, span, c, h_max=H_MAX):
     if c.native is not None:
         return _benchc.integrate(x, w_P, w_N, span, c.native, h_max)
     return integrate_segment_python(x, w_P, w_N, span, c, h_max)
-
-
-def integrate_period(x, first, second, c, h_max=H_MAX):
-    """Integrate two consecutive segments ``(w_P, w_N, span)`` in one call (``span`` of the
-    first may be 0: skipped); the compiled twin of :func:`integrate_period_python` when
-    available."""
-    if c.native is not None:
-        return _benchc.period(x, *first, *second, c.native, h_max)
-    return integrate_period_python(x, first, second, c, h_max)
 
 
 def integrate_period_python(x, first, second, c, h_max=H_MAX):

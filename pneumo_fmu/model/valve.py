@@ -28,7 +28,6 @@ __all__ = [
     "iso6358_flow_array",
     "flow_factor",
     "valve_flow",
-    "supply_flow",
     "AffineValveModel",
     "fit_affine_model",
     "fit_report",
@@ -139,14 +138,6 @@ def valve_flow(u, p, bench):
     return iso6358_flow(c_sup, bench.p_s, p, bench.b_cr, bench.T) - iso6358_flow(
         c_exh, p, bench.p_atm, bench.b_cr, bench.T
     )
-
-
-def supply_flow(u, p, bench):
-    """Mass flow drawn from the supply by one servodistributor [kg/s] (see :func:`valve_flow`)."""
-    x = u / bench.u_max
-    x = 1.0 if x > 1.0 else (0.0 if x < 0.0 else x)
-    c_sup = bench.C_max * (bench.leak + (1.0 - bench.leak) * x)
-    return iso6358_flow(c_sup, bench.p_s, p, bench.b_cr, bench.T)
 
 
 def _horner(coefs, x):
