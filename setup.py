@@ -1,4 +1,8 @@
-"""The compiled extensions (the rest of the build is pyproject.toml).
+"""The packages and the compiled extensions (the rest of the build is pyproject.toml).
+
+The packages: ``pneumo_fmu`` and its subpackages, and ``pneumo_fmu._slaves``, the slave
+scripts of the FMUs, which the repository keeps in ``fmu_src/`` (the wheel installs no
+top-level ``fmu_src``). The extensions:
 
 - ``pneumo_fmu.model._plantc``, the compiled twin of ``pneumo_fmu.model.plant.integrate_python``,
   built on CPython's stable ABI (``_plantc.abi3.so``: one binary for every Python >= 3.10, so
@@ -20,7 +24,7 @@ without a C compiler the package installs and runs the Python code (same results
 
 from pathlib import Path
 
-from setuptools import Extension, setup
+from setuptools import Extension, find_packages, setup
 from setuptools.command.build_ext import build_ext
 
 HERE = Path(__file__).resolve().parent
@@ -53,7 +57,15 @@ def _extension(name, source, limited_api=False, depends=()):
 PLANT_COMMON_H = "pneumo_fmu/model/_plant_common.h"
 
 
+#: the library's packages, and the slave scripts of the FMUs: the repository keeps them in
+#: ``fmu_src/``, the wheel ships them as package data of the library (``pneumo_fmu/_slaves/``,
+#: found by ``pneumo_fmu.fmi.bundle.fmu_sources``) rather than as a top-level package
+PACKAGES = [*find_packages(include=["pneumo_fmu", "pneumo_fmu.*"]), "pneumo_fmu._slaves"]
+
+
 setup(
+    packages=PACKAGES,
+    package_dir={"pneumo_fmu._slaves": "fmu_src"},
     ext_modules=[
         _extension("pneumo_fmu.model._plantc", "pneumo_fmu/model/_plantc.c", limited_api=True,
                    depends=[PLANT_COMMON_H]),

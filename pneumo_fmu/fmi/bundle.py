@@ -21,6 +21,7 @@ from pathlib import Path
 __all__ = [
     "COMPILED_SUFFIXES",
     "PACKAGE_DIR",
+    "SLAVE_FOLDERS",
     "content_hash",
     "fmi3_source",
     "fmu_sources",
@@ -37,11 +38,29 @@ COMPILED_SUFFIXES = (".abi3.so", *(s for s in importlib.machinery.EXTENSION_SUFF
                                     if s != ".abi3.so"))
 
 
-def fmu_sources():
-    """Folder of the slave scripts (``fmu_src/``, installed as a package beside the library)."""
-    import fmu_src
+#: Where the slave scripts are, first found first: an installed wheel ships the repository's
+#: ``fmu_src/`` as package data of ``pneumo_fmu`` (``pneumo_fmu/_slaves/``, setup.py); a
+#: checkout, or an editable install, has them in ``fmu_src/`` beside the package.
+SLAVE_FOLDERS = (PACKAGE_DIR / "_slaves", PACKAGE_DIR.parent / "fmu_src")
 
-    return Path(fmu_src.__file__).resolve().parent
+
+def fmu_sources():
+    """Folder of the slave scripts (the first of :data:`SLAVE_FOLDERS` that holds them).
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    FileNotFoundError
+        If neither folder holds them (a package installed without its package data).
+    """
+    for folder in SLAVE_FOLDERS:
+        if (folder / "PneumaticPlant.py").is_file():
+            return folder
+    raise FileNotFoundError("the FMUs' slave scripts are in none of "
+                            f"{', '.join(str(f) for f in SLAVE_FOLDERS)}: reinstall pneumo-fmu")
 
 
 class _Module:
