@@ -47,14 +47,14 @@ def test_a_checkout_builds_from_fmu_src():
 def test_an_installed_copy_of_the_scripts_gives_the_same_fmus(tmp_path, monkeypatch, fmi):
     """The wheel's ``pneumo_fmu/_slaves/`` is found first; the FMUs' content hashes (what
     they bundle) do not depend on where the scripts were found."""
-    hashes = {name: bundle.content_hash(*bundle._script(name, fmi)) for name in ALL_FMU_NAMES
+    hashes = {name: bundle.content_hash(*bundle.slave_script(name, fmi)) for name in ALL_FMU_NAMES
               if fmi == 2 or name != "PneumaticServo"}
     installed = tmp_path / "_slaves"
     shutil.copytree(ROOT / "fmu_src", installed)
     monkeypatch.setattr(bundle, "SLAVE_FOLDERS", (installed, ROOT / "fmu_src"))
     assert bundle.fmu_sources() == installed
     for name, digest in hashes.items():
-        script, source = bundle._script(name, fmi)
+        script, source = bundle.slave_script(name, fmi)
         assert script.parent == installed
         assert bundle.content_hash(script, source) == digest, name
 

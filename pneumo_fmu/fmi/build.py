@@ -30,15 +30,15 @@ from pathlib import Path
 from .bundle import (
     COMPILED_SUFFIXES,
     PACKAGE_DIR,
-    _check_relative_only,
-    _package_files,
-    _script,
-    _stage_pythonfmu,
+    check_relative_only,
     content_hash,
     fmi3_source,
     fmu_sources,
     import_closure,
+    package_files,
     rewrite_imports,
+    slave_script,
+    stage_pythonfmu,
 )
 from .interface import (
     ALL_FMU_NAMES,
@@ -116,8 +116,8 @@ def build_fmu(name, out_dir, fmi=2):
     else:
         from pythonfmu.builder import FmuBuilder
 
-    script, source = _script(name, fmi)
-    _check_relative_only(script, source)
+    script, source = slave_script(name, fmi)
+    check_relative_only(script, source)
     out_dir = Path(out_dir).resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
     digest = content_hash(script, source)
@@ -134,7 +134,7 @@ def build_fmu(name, out_dir, fmi=2):
         staged.write_text(rewrite_imports(text, "pneumo_fmu", bundle))
         pkg = staging / bundle
         pkg.mkdir()
-        for f in _package_files(script, source):
+        for f in package_files(script, source):
             dst = pkg / f.relative_to(PACKAGE_DIR)
             dst.parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(f, dst)
@@ -143,7 +143,7 @@ def build_fmu(name, out_dir, fmi=2):
             json.dumps({"fmu": name, "slave_module": module, "bundle": bundle, "hash": digest,
                         **({"fmiVersion": "3.0"} if fmi == 3 else {})})
         )
-        project = [pkg, manifest] + ([_stage_pythonfmu(staging)] if fmi == 3 else [])
+        project = [pkg, manifest] + ([stage_pythonfmu(staging)] if fmi == 3 else [])
         # the builder writes <dest>/<class name>.fmu; build into the staging folder and move
         # the finished FMU into place, so out_dir never holds a half-built FMU
         fmu = Path(FmuBuilder.build_FMU(staged, dest=staging, project_files=project))
@@ -274,7 +274,7 @@ def needs_build(out_dir, names=None, fmi=2):
             todo.append(name)
             continue
         digest = bundled_hash(path)
-        if digest is not None and digest != content_hash(*_script(name, fmi)):
+        if digest is not None and digest != content_hash(*slave_script(name, fmi)):
             todo.append(name)
     return todo
 

@@ -25,8 +25,12 @@ __all__ = [
     "content_hash",
     "fmi3_source",
     "fmu_sources",
+    "check_relative_only",
     "import_closure",
+    "package_files",
     "rewrite_imports",
+    "slave_script",
+    "stage_pythonfmu",
 ]
 
 #: The root of the ``pneumo_fmu`` package.
@@ -189,7 +193,20 @@ def import_closure(script, source=None):
     return sorted(_module_file(d).relative_to(PACKAGE_DIR) for d in needed)
 
 
-def _package_files(script, source=None):
+def package_files(script, source=None):
+    """Absolute paths of the library files a slave script bundles (:func:`import_closure`).
+
+    Parameters
+    ----------
+    script : str or Path
+        A slave script of ``fmu_src/``.
+    source : str, optional
+        The script's text, if not the file's.
+
+    Yields
+    ------
+    Path
+    """
     for rel in import_closure(script, source):
         yield PACKAGE_DIR / rel
 
@@ -201,13 +218,18 @@ def content_hash(script, source=None):
     script = Path(script)
     text = script.read_bytes() if source is None else source.encode()
     h.update(script.name.encode() + b"\0" + text + b"\0")
-    for f in _package_files(script, source):
+    for f in package_files(script, source):
         h.update(f.relative_to(PACKAGE_DIR).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
     return h.hexdigest()[:8]
 
 
-def _check_relative_only(script, source=None):
-    for f in _package_files(script, source):
+def check_relative_only(script, source=None):
+    """Raise ValueError if a bundled library module imports ``pneumo_fmu`` absolutely.
+
+    The bundled copy is renamed (``pneumo_fmu_<Slave>_<hash>``), so it must import itself
+    relatively; the parameters are those of :func:`package_files`.
+    """
+    for f in package_files(script, source):
         if f.suffix != ".py":
             continue
         for node in ast.walk(ast.parse(f.read_text(), str(f))):
@@ -254,7 +276,7 @@ def fmi3_source(name):
     )
 
 
-def _stage_pythonfmu(staging):
+def stage_pythonfmu(staging):
     """A copy of pythonfmu's Python modules (the FMI 3.0 slave imports the shared runtime,
     which imports pythonfmu); its binaries and tests stay out."""
     import pythonfmu
@@ -267,7 +289,20 @@ def _stage_pythonfmu(staging):
     return dst
 
 
-def _script(name, fmi):
-    """(path, text or None) of the slave script of ``name`` for FMI version ``fmi``."""
+def slave_script(name, fmi):
+    """The slave script of an FMU for one FMI version.
+
+    Parameters
+    ----------
+    name : str
+        FMU name (``fmu_src/<name>.py``).
+    fmi : {2, 3}
+        FMI version.
+
+    Returns
+    -------
+    tuple of (Path, str or None)
+        The script's path, and its text for FMI 3.0 (:func:`fmi3_source`; None: the file's).
+    """
     script = fmu_sources() / f"{name}.py"
     return script, (fmi3_source(name) if fmi == 3 else None)
