@@ -76,6 +76,22 @@ def _cycle(graph):
     return None
 
 
+def test_every_import_of_the_package_names_a_module_or_a_name_of_one():
+    """A relative import that counts its dots wrong (a module moved into a package) resolves
+    to a module that does not exist; the graph above would silently leave it out."""
+    _, modules = _graph()
+    wrong = []
+    for name, path in modules.items():
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.ImportFrom) and node.level:
+                base = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+                base = base[: len(base) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+                if target not in modules:
+                    wrong.append(f"{name}: from {'.' * node.level}{node.module or ''}")
+    assert not wrong, f"imports of modules that do not exist: {wrong}"
+
+
 def test_no_import_cycle_between_modules():
     graph, _ = _graph()
     cycle = _cycle(graph)
@@ -115,8 +131,18 @@ def test_fmu_sources_import_only_pythonfmu_and_the_package(path):
     assert _external(path) | {m.split(".")[0] for m in _imports(path)} <= allowed
 
 
-@pytest.mark.parametrize("module", ["pneumo_fmu.engines.master", "pneumo_fmu.engines.libcosim",
-                                    "pneumo_fmu.engines.ecos"])
+#: the co-simulation engines: the fmpy master (a package, every module of it), libcosim, ecos
+CO_SIMULATION_ENGINES = sorted(
+    [_module_name(p) for p in (PACKAGE / "engines" / "master").glob("*.py")]
+    + ["pneumo_fmu.engines.libcosim", "pneumo_fmu.engines.ecos"])
+
+
+def test_the_master_is_a_package_of_one_module_per_concept():
+    names = {p.stem for p in (PACKAGE / "engines" / "master").glob("*.py")}
+    assert names == {"__init__", "errors", "loading", "instance", "bindings", "coupled"}
+
+
+@pytest.mark.parametrize("module", CO_SIMULATION_ENGINES)
 def test_co_simulation_engines_know_variable_names_not_control_laws(module):
     graph, _ = _graph()
     laws = {"pneumo_fmu.model.control", "pneumo_fmu.model.plant", "pneumo_fmu.model.valve",

@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 
 from pneumo_fmu.engines import master
-from pneumo_fmu.engines.master import CoSimulationError, CoupledSystem, co_simulate
+from pneumo_fmu.engines.master import (
+    CoSimulationError,
+    CoupledSystem,
+    co_simulate,
+    coupled,
+    loading,
+)
 from pneumo_fmu.model.config import SimulationConfig
 
 needs_native = pytest.mark.skipif(not master.native_loop_available(),
@@ -75,7 +81,7 @@ def test_a_refused_step_is_the_same_clear_error_in_both_loops(fmu_dir, native):
 
 
 def test_native_true_without_the_extension_is_a_clear_error(fmu_dir, monkeypatch):
-    monkeypatch.setattr(master, "_cosim", None)
+    monkeypatch.setattr(coupled, "_cosim", None)
     with pytest.raises(ValueError, match="compiled loop pneumo_fmu.engines._cosim is not built"):
         CoupledSystem(SimulationConfig(stop_time=0.01), fmu_dir, native=True)
     # the default falls back to ctypes
@@ -112,7 +118,7 @@ def test_a_file_rebuilt_at_the_same_path_is_loaded_afresh(fmu_dir, tmp_path):
     shutil.copyfile(fmu_dir / "PneumaticPlant.fmu", path)
     config = SimulationConfig(stop_time=0.01)
     assert co_simulate(config, fmu_dir, fmus={"PneumaticPlant": path}).data.size == 11
-    old_dir = next(v for v in master._LOADED.values() if v.path == path).unzipdir
+    old_dir = next(v for v in loading._LOADED.values() if v.path == path).unzipdir
     # another model at that path: refused, not served from the cache
     shutil.copyfile(fmu_dir / "ReferenceTrajectory.fmu", path)
     with pytest.raises(CoSimulationError, match="holds model 'ReferenceTrajectory', expected"):
