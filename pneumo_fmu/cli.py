@@ -41,6 +41,7 @@ def _key_values(text):
 
 def build_parser():
     """The argument parser of ``pneumo-fmu``."""
+    from .engines.couplings import COUPLINGS
     from .model.config import PRESETS
     from .model.control import (
         ACCEL_ESTIMATORS,
@@ -73,7 +74,7 @@ def build_parser():
                      "reference: the monolithic library loop; libcosim: the SSP package in "
                      "libcosim (needs the libcosim extra); ecos: the three FMUs in Vico's "
                      "ecos (needs the ecos extra)")
-    sim.add_argument("--coupling", choices=("gauss-seidel", "jacobi"), default=None,
+    sim.add_argument("--coupling", choices=COUPLINGS, default=None,
                      help="master algorithm of the fmu engine (default: gauss-seidel; "
                      "libcosim and ecos are always jacobi)")
     sim.add_argument("--fmi", type=int, choices=(2, 3), default=2,

@@ -66,6 +66,7 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
+from ..engines.couplings import COUPLINGS
 from ..model.config import DEFAULT_STOP_TIME, PRESETS, SimulationConfig, preset_config
 from ..model.control import ACCEL_ESTIMATORS, DIFFERENTIATORS, DISCRETIZATIONS, LAWS, PRESSURE_LAWS
 from ..model.params import (
@@ -101,8 +102,6 @@ __all__ = [
 SPEC_FORMAT = 1
 #: What to do with a case whose parameters are invalid (e.g. lambda_M <= lambda_m).
 INVALID_POLICIES = ("error", "skip", "row")
-#: Master algorithms (kept here so the spec does not import fmpy).
-COUPLINGS = ("gauss-seidel", "jacobi")
 
 _RUN_KEYS = {
     "preset": ("str", tuple(PRESETS)),

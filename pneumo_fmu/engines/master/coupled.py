@@ -12,6 +12,7 @@ import numpy as np
 
 from ...fmi.interface import CONNECTIONS, FMI3_DIR, FMU_NAMES, TABLES, start_values
 from ...model.config import RESULT_FIELDS, RunResult, SimulationConfig, result_dtype
+from ..couplings import COUPLINGS
 from .errors import CoSimulationError, _watch_signals
 from .instance import FmuInstance
 
@@ -22,7 +23,6 @@ except ImportError:  # pragma: no cover - depends on the platform
 
 __all__ = ["COUPLINGS", "CoupledSystem", "co_simulate", "native_loop_available"]
 
-COUPLINGS = ("gauss-seidel", "jacobi")
 #: FMI versions the master runs.
 FMI_VERSIONS = (2, 3)
 
