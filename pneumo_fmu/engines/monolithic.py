@@ -1,6 +1,7 @@
 """Monolithic reference engine: the sampled closed loop without FMUs.
 
-The loop is the Gauss-Seidel coupling of docs/design.md ("Coupling semantics"): at
+The loop is the Gauss-Seidel coupling of docs/design.md ("Coupling semantics"), stepped by
+:class:`~pneumo_fmu.model.loop.SampledLoop` (the routine of the closed-loop FMU too): at
 t_k = t0 + k Ts the controller samples the sensors and the reference, computes u_k, and the
 plant integrates over [t_k, t_k + Ts) with u_k held (zero-order hold). Row k of the result
 holds the plant and reference at t_k and the controller's outputs of sample k; the last row,
@@ -12,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.config import RESULT_FIELDS, RunResult, SimulationConfig, result_dtype
-from ..model.reference import reference
+from ..model.loop import SampledLoop
 
 __all__ = ["simulate_reference"]
 
@@ -40,16 +41,12 @@ def simulate_reference(config=None):
     Ts, n = config.Ts, config.n_steps
     config.check_memory(len(RESULT_FIELDS))  # refused up front, not a MemoryError later
     out = np.empty((n + 1, len(RESULT_FIELDS)))
-    u = ctrl.outputs
+    loop = SampledLoop(plant, ctrl, tp, Ts, n_stop=n)  # sample 0 taken
     for k in range(n + 1):
-        t = k * Ts
-        # the time at which the trajectory FMU evaluates row k: t_(k-1) + Ts
-        ref = reference((k - 1) * Ts + Ts if k else 0.0, tp)
-        if k < n:
-            u = ctrl.step(plant.measured, ref)
         x = plant.x
-        out[k] = (t, x[0], x[1], plant.acceleration, x[2], x[3], *plant.measured, x[4], *u, *ref)
+        out[k] = (k * Ts, x[0], x[1], plant.acceleration, x[2], x[3], *plant.measured, x[4],
+                  *ctrl.outputs, *loop.ref)
         if k < n:
-            plant.step(u[0], u[1], Ts)
+            loop.advance()  # plant and reference to t_(k+1), then sample k + 1
     data = np.ascontiguousarray(out).view(result_dtype()).ravel()
     return RunResult(config, data, time.perf_counter() - start)

@@ -3,19 +3,17 @@
 :class:`ClosedLoop` makes the same library objects as the three slaves of ``fmu_src/``
 (:func:`~.interface.build_plant`, :func:`~.interface.build_controller`,
 :func:`~.interface.build_trajectory`, from the parameter values
-:func:`~.interface.start_values` gives) and makes the same calls on them, with the same
-doubles, in the order of the master's ``gauss-seidel`` coupling
-(:data:`~.interface.GAUSS_SEIDEL_ORDER`): at each t_k = k Ts the controller samples the
-measured plant outputs and the reference at t_k, then the plant integrates over
-[t_k, t_k + Ts] with u_k held and the reference is evaluated at t_(k-1) + Ts (the
-trajectory FMU's clock). Its outputs at t_k are then the master's row k, sample k's
-controller outputs included; at the stop time no sample is taken (there is no period left to
-hold it over), so the last row repeats the last sample's outputs, as the master's does.
+:func:`~.interface.start_values` gives) and steps them with
+:class:`~pneumo_fmu.model.loop.SampledLoop`, the stepping routine of the reference engine too:
+the same calls, with the same doubles, in the order of the master's ``gauss-seidel`` coupling
+(:data:`~.interface.GAUSS_SEIDEL_ORDER`). Its outputs at t_k are then the master's row k,
+sample k's controller outputs included; at the stop time no sample is taken, so the last row
+repeats the last sample's outputs, as the master's does.
 """
 
 from __future__ import annotations
 
-from ..model.reference import reference
+from ..model.loop import SampledLoop
 from .interface import (
     CONTROLLER_VARIABLES,
     DEFAULT_EXPERIMENTS,
@@ -40,8 +38,8 @@ def _library_params(table, values):
     return out
 
 
-class ClosedLoop:
-    """Plant, controller and reference stepped at the controller period, Gauss-Seidel.
+class ClosedLoop(SampledLoop):
+    """Plant, controller and reference of the three FMUs, stepped by :class:`SampledLoop`.
 
     Parameters
     ----------
@@ -60,33 +58,13 @@ class ClosedLoop:
 
     def __init__(self, config, n_stop=None):
         params = start_values(config)
-        self.Ts = float(config.Ts)
-        self.n_stop = n_stop
-        self.plant = build_plant(_library_params(PLANT_VARIABLES, params["PneumaticPlant"]))
-        self.ctrl = build_controller(
+        plant = build_plant(_library_params(PLANT_VARIABLES, params["PneumaticPlant"]))
+        ctrl = build_controller(
             _library_params(CONTROLLER_VARIABLES, params["SlidingModeController"]),
             DEFAULT_EXPERIMENTS["SlidingModeController"]["stepSize"])
-        self.traj = build_trajectory(
+        traj = build_trajectory(
             _library_params(TRAJECTORY_VARIABLES, params["ReferenceTrajectory"]))
-        self.k = 0
-        # the trajectory FMU's outputs after initialisation: the reference at its start time
-        self.ref = tuple(float(v) for v in reference(0.0, self.traj))
-        self._sample()
-
-    def _sample(self):
-        if self.n_stop is None or self.k < self.n_stop:
-            # the values cross FMI as doubles: the same Python floats as the master passes
-            meas = tuple(float(v) for v in self.plant.measured)
-            self.ctrl.step(meas, self.ref, self.Ts)
-
-    def advance(self):
-        """Hold u_k over one period: plant and reference to t_(k+1), then sample k + 1."""
-        u_P, u_N = (float(v) for v in self.ctrl.outputs[:2])
-        t = self.k * self.Ts  # the master's communication point t0 + k Ts, t0 = 0
-        self.plant.step(u_P, u_N, self.Ts)
-        self.ref = tuple(float(v) for v in reference(t + self.Ts, self.traj))
-        self.k += 1
-        self._sample()
+        super().__init__(plant, ctrl, traj, config.Ts, n_stop)
 
     @property
     def outputs(self):
