@@ -4,7 +4,7 @@
  * FMUs through their function pointers, on the master's shared exchange buffer, and filling
  * the record array in place.
  *
- * It makes exactly the FMI calls of the ctypes loop of master.py, in the same order, with
+ * It makes exactly the FMI calls of the ctypes loop of master/coupled.py, in the same order, with
  * the same arguments (t = t0 + (k0 + j) Ts, a product, computed as Python computes it; the
  * file is compiled without floating-point contraction), and copies the same doubles into
  * the record: both paths give the same result bit for bit (a test checks it). The GIL is
