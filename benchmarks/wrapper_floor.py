@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from pneumo_fmu.engines import master
-from pneumo_fmu.engines.master import FmuInstance, co_simulate
+from pneumo_fmu.engines.master import FmuInstance, co_simulate, coupled
 from pneumo_fmu.engines.monolithic import simulate_reference
 from pneumo_fmu.fmi.build import build_all
 from pneumo_fmu.model.config import SimulationConfig
@@ -102,10 +102,10 @@ def _loop(fmu, n_steps, native):
         record = np.empty((n_steps, 23))
         start = time.perf_counter()
         if native:
-            loop = master._cosim.make((ios["ctrl"].native_spec(), ios["plant"].native_spec(),
-                                       ios["traj"].native_spec()),
-                                      ctypes.addressof(buffer), list(range(22)), False)
-            master._cosim.run(loop, n_steps, 0, 0.0, 1e-3, record)
+            loop = coupled._cosim.make((ios["ctrl"].native_spec(), ios["plant"].native_spec(),
+                                        ios["traj"].native_spec()),
+                                       ctypes.addressof(buffer), list(range(22)), False)
+            coupled._cosim.run(loop, n_steps, 0, 0.0, 1e-3, record)
         else:
             io_c, io_p, io_t = ios["ctrl"], ios["plant"], ios["traj"]
             values = np.frombuffer(buffer, dtype=np.float64)
