@@ -123,7 +123,7 @@ def test_an_altered_fmi3_fmu_is_refused_before_it_loads(fmi3_root, tmp_path):
     path = folder / "SlidingModeController.fmu"
     with zipfile.ZipFile(path) as z:
         items = {i.filename: z.read(i.filename) for i in z.infolist()}
-    member = next(n for n in items if n.endswith("/model/control.py"))
+    member = next(n for n in items if n.endswith("/model/control/controller.py"))
     items[member] += b"\n# edited\n"
     with zipfile.ZipFile(path, "w") as z:
         for n, data in items.items():

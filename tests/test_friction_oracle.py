@@ -48,8 +48,10 @@ def test_told_the_friction_the_draw_is_kept(oracle, draw):
     error, _ = oracle.run(draw, "true", True, True)
     assert error < 1.0  # 4.85 mm under the preset
     # the hooks are gone after the run
-    assert control.feedback_A.__module__ == control.decouple.__module__ == control.__name__
-    assert control.lugre_step.__module__ == control.__name__
+    assert control.feedback_A.__module__ == control.decouple.__module__
+    assert control.feedback_A.__module__ == control.feedback.__name__
+    assert control.controller.lugre_step is control.lugre_step
+    assert control.lugre_step.__module__ == control.estimators.__name__
 
 
 @pytest.mark.parametrize("v", [-0.2, -0.01, 0.003, 0.05])

@@ -121,4 +121,5 @@ def test_co_simulation_engines_know_variable_names_not_control_laws(module):
     graph, _ = _graph()
     laws = {"pneumo_fmu.model.control", "pneumo_fmu.model.plant", "pneumo_fmu.model.valve",
             "pneumo_fmu.model.reference"}
-    assert not graph[module] & laws, f"{module} imports {sorted(graph[module] & laws)}"
+    found = {m for m in graph[module] if any(m == n or m.startswith(n + ".") for n in laws)}
+    assert not found, f"{module} imports {sorted(found)}"
