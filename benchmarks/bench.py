@@ -310,7 +310,7 @@ def main(argv=None):
         co_simulate(SCENARIO, fmu_dir)  # loads the FMUs, hence the bundled controller copy
         # the controller's compiled twin (in the host and the FMU) and the slaves' compiled
         # methods (pneumo_fmu.fmi._slavec, in each FMU), switched per variant
-        twin = _Compiled(".model.control", "_controlc")
+        twin = _Compiled(".model.control.controller", "_controlc")
         core = _Compiled(".fmi.slave", "_slavec")
         setup_cfg = SimulationConfig(stop_time=2 * SCENARIO.Ts)
 

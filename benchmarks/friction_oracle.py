@@ -48,7 +48,7 @@ from sweep_floor import BOUND_MM, _cases
 
 from pneumo_fmu.model.benchplant import bench_force
 from pneumo_fmu.model.config import RESULT_FIELDS, RunResult, result_dtype
-from pneumo_fmu.model.control import controller
+from pneumo_fmu.model.control import estimation
 from pneumo_fmu.model.params import BENCH_EFFECT_GROUPS, BENCH_EFFECTS
 from pneumo_fmu.model.reference import reference
 from pneumo_fmu.studies.commission import line_delay
@@ -100,16 +100,16 @@ def _lugre_params(friction, effects, perturb, seed):
 @contextlib.contextmanager
 def _plant_friction(plant):
     """The controller's LuGre model replaced, for one run, by the plant's own force."""
-    saved = controller.lugre_step
+    saved = estimation.lugre_step
 
     def told(z, v, h, *params):
         return z, bench_force(plant.x[1], plant.x[12], plant.const)[0]
 
-    controller.lugre_step = told
+    estimation.lugre_step = told
     try:
         yield
     finally:
-        controller.lugre_step = saved
+        estimation.lugre_step = saved
 
 
 def simulate(inputs, friction=None, exact_delay=False, allocate=False, perturb=0.0,

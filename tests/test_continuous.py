@@ -206,7 +206,7 @@ def test_window_samples_are_counted_not_rounded():
     ctrl = SlidingModeController("super-twisting", preset, Ts=1e-3, observer="high-gain")
     flags = []
     for k in range(400):
-        flags.append(ctrl._motion_clock(0.0 if k < 10 else 0.05, 1e-3)[1])
+        flags.append(ctrl.clock.tick(0.0 if k < 10 else 0.05, 1e-3)[1])
     assert sum(flags) == 250 and flags.index(True) == 10 and not any(flags[260:])
 
 
@@ -234,7 +234,8 @@ def test_observer_input_delay_holds_the_inputs_back_by_its_samples():
     meas, ref = (-0.125, 0.0, 3e5, 3.3e5), (-0.124, 0.0, 0.0, 0.0, 3.1e5, 0.0)
     issued, states = [], []
     for _ in range(12):
-        states.append(None if ctrl.x_obs is None else list(ctrl.x_obs))
+        x_obs = ctrl.state_observer.x_obs
+        states.append(None if x_obs is None else list(x_obs))
         issued.append(ctrl.outputs[:2])
         ctrl.step(meas, ref)
     # sample 10 predicted the last period with the input issued at sample 10 - 1 - 3
@@ -248,8 +249,10 @@ def test_observer_input_delay_holds_the_inputs_back_by_its_samples():
     other.set_state({**ctrl.get_state(), "x_obs": states[10],
                      "u_pending": [list(u) for u in issued[7:10]],
                      "outputs": [*issued[10], 0.0, 0.0, 0.0, 0.0]})
-    assert list(other._observe(meas, 1e-3, 0.0)[2:4]) == expected[3:5]
-    assert other.u_pending == [issued[8], issued[9], issued[10]]
+    observed = other.state_observer.observe(meas, 1e-3, 0.0, False, False, other.outputs[:2],
+                                             other.model)
+    assert list(observed[2:4]) == expected[3:5]
+    assert other.state_observer.u_pending == [issued[8], issued[9], issued[10]]
     assert len(ctrl.get_state()["u_pending"]) == 3 and any(u != (0.0, 0.0) for u in issued)
     with pytest.raises(ValueError, match="pending inputs"):
         other.set_state({**ctrl.get_state(), "u_pending": []})

@@ -37,7 +37,7 @@ def test_reference_runs_are_identical_with_and_without_the_twin(monkeypatch, law
                               stop_time=2.0)
     assert config.make_controller(config.controller_model()).native is not None
     twin = simulate_reference(config).data
-    monkeypatch.setattr(control, "_controlc", None)
+    monkeypatch.setattr(control.controller, "_controlc", None)
     python = simulate_reference(config).data
     for name in twin.dtype.names:
         np.testing.assert_array_equal(twin[name].view(np.uint64), python[name].view(np.uint64),
@@ -64,8 +64,9 @@ def test_every_output_and_state_bit_for_bit_on_random_and_edge_samples(law, acce
         out_twin = twin.step(meas, ref, dt)
         out_python = python.step(meas, ref, dt)
         assert _bits(out_twin) == _bits(out_python), k
-        assert _bits((twin.v_prev, twin.a_est)) == _bits((python.v_prev, python.a_est)), k
-        assert twin.started is python.started
+        t, p = twin.accel_estimator, python.accel_estimator
+        assert _bits((t.v_prev, t.a_est)) == _bits((p.v_prev, p.a_est)), k
+        assert t.started is p.started
     assert twin.get_state() == python.get_state()
 
 
@@ -104,3 +105,30 @@ def test_forcing_python_gives_a_working_controller():
     ctrl.native = None
     u = ctrl.step((0.0, 0.0, 3e5, 2.5e5), (0.01, 0.0, 0.0, 0.0, 3e5, 0.0))
     assert all(math.isfinite(x) for x in u)
+
+
+def test_one_place_decides_which_presets_the_twin_runs():
+    from pneumo_fmu.model.config import preset_config
+
+    def controller(name):
+        config = preset_config(name)
+        return config.make_controller(config.controller_model())
+
+    assert control.twin_refusal(controller("paper"), compiled_only=False) is None
+    for name in ("low-chattering", "continuous"):
+        assert "the twin has" in control.twin_refusal(controller(name))
+        assert controller(name).native is None
+
+
+@needs_twin
+def test_a_request_for_the_twin_where_it_cannot_run_is_refused():
+    assert SlidingModeController(compiled=True).native is not None
+    assert SlidingModeController(compiled=False).native is None
+    with pytest.raises(ValueError, match="compiled=True: .* 'super-twisting'"):
+        SlidingModeController(pressure_law="super-twisting", compiled=True)
+    ctrl = SlidingModeController(compiled=True)
+    with pytest.raises(ValueError, match="compiled=True: .* allocate"):
+        ctrl.set_gains(ctrl.gains.replace(allocate=1.0))
+    assert ctrl.native is not None and not ctrl.gains.allocate
+    with pytest.raises(ValueError, match="compiled"):
+        SlidingModeController(compiled=1)

@@ -50,7 +50,7 @@ def test_told_the_friction_the_draw_is_kept(oracle, draw):
     # the hooks are gone after the run
     assert control.feedback_A.__module__ == control.decouple.__module__
     assert control.feedback_A.__module__ == control.feedback.__name__
-    assert control.controller.lugre_step is control.lugre_step
+    assert control.estimation.lugre_step is control.lugre_step
     assert control.lugre_step.__module__ == control.estimators.__name__
 
 

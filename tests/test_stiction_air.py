@@ -133,10 +133,10 @@ def test_the_observers_restart_at_each_start_of_motion_and_its_state():
     meas, rest, moving = (0.0, 0.0, 4e5, 4e5), (0.0,) * 6, (0.0, 0.01, 0.0, 0.0, 4e5, 0.0)
     for _ in range(200):  # at rest with the pressures off the model's balance: d^ moves
         ctrl.step(meas, rest)
-    assert ctrl.x_obs[2] != 0.0 and ctrl.get_state()["v_d_prev"] == 0.0
+    assert ctrl.state_observer.x_obs[2] != 0.0 and ctrl.get_state()["v_d_prev"] == 0.0
     state = ctrl.get_state()
     ctrl.step(meas, moving)  # the first sample of a move: d^ restarts from 0
-    restarted = ctrl.x_obs[2]
+    restarted = ctrl.state_observer.x_obs[2]
     assert abs(restarted) < 0.1 * abs(state["x_obs"][2])
     assert ctrl.get_state()["v_d_prev"] == 0.01
     ctrl.set_state(state)
@@ -145,7 +145,8 @@ def test_the_observers_restart_at_each_start_of_motion_and_its_state():
     off = SlidingModeController("super-twisting", gains0, Ts=1e-3, observer="high-gain")
     off.set_state(state)
     off.step(meas, moving)  # without the option d^ goes on from its value at rest
-    assert abs(off.x_obs[2] - state["x_obs"][2]) < 0.1 * abs(state["x_obs"][2] - restarted)
+    d_off = off.state_observer.x_obs[2]
+    assert abs(d_off - state["x_obs"][2]) < 0.1 * abs(state["x_obs"][2] - restarted)
 
 
 @pytest.mark.parametrize("draw", [51, 191])

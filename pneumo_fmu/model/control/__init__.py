@@ -19,6 +19,7 @@ from __future__ import annotations
 from .controller import (
     SlidingModeController,
     _controlc,  # noqa: F401  (the compiled twin, None without it)
+    twin_refusal,
 )
 from .estimators import (
     LEVANT_LAMBDAS,
@@ -112,6 +113,7 @@ __all__ = [
     "model_observer",
     "observer_friction",
     "SlidingModeController",
+    "twin_refusal",
     "check_gains",
     "estimate_bounds",
     "estimate_perturbation_rate",
