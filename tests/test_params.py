@@ -90,3 +90,33 @@ def test_fidelities():
     assert real.tau_spool == 2e-3 and real_sensors.f_v == 150.0
     with pytest.raises(ValueError, match="plant fidelity 'exact'"):
         effects_for("exact")
+
+
+def test_controller_gains_split_into_groups_by_meaning_and_back():
+    from pneumo_fmu.model.gains import GAIN_FIELDS, GAIN_GROUPS, LawGains
+
+    names = [f.name for f in dataclasses.fields(ControllerGains)]
+    grouped = [n for group in GAIN_FIELDS.values() for n in group]
+    assert sorted(grouped + ["allocate"]) == sorted(names) and len(set(grouped)) == len(grouped)
+    g = ControllerGains(lambda_=30.0, obs_omega=90.0, lugre_sigma0=1e5, allocate=1.0)
+    assert isinstance(g.laws, LawGains) and g.laws.lambda_ == 30.0
+    assert g.estimators.obs_omega == 90.0 and g.friction.lugre_sigma0 == 1e5
+    assert ControllerGains.from_groups(g.laws, g.estimators, g.friction, g.allocate) == g
+    assert set(GAIN_GROUPS) == set(GAIN_FIELDS)
+    # the flat names stay the entry point
+    flat = g.as_dict()
+    assert ControllerGains(**flat) == g
+    assert dataclasses.replace(g, lambda_=25.0).laws.lambda_ == 25.0
+    with pytest.raises(ValueError, match="lambda_M"):
+        LawGains(lambda_m=200.0)
+
+
+@pytest.mark.parametrize("name", ["obs_reset", "allocate"])
+def test_controller_flags_are_booleans_that_take_0_and_1(name):
+    assert getattr(ControllerGains(), name) is False
+    assert getattr(ControllerGains(**{name: 1.0}), name) is True
+    assert getattr(ControllerGains(**{name: 0}), name) is False
+    assert getattr(ControllerGains().replace(**{name: True}), name) is True
+    for bad in (0.5, "1", 2):
+        with pytest.raises(ValueError, match=f"{name} = .* is not 0 or 1"):
+            ControllerGains(**{name: bad})

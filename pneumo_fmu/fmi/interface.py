@@ -292,7 +292,10 @@ PLANT_VARIABLES = (
         0.0, 0.0),
 )
 
-_GAIN_ROWS = (
+#: Tunable Real parameters of the controller, (FMI name, library field, unit, description),
+#: by meaning; their order in :data:`CONTROLLER_VARIABLES` is the FMUs' (value references).
+#: The paper's gains (20), (33)-(36) and its differentiator's filter.
+_PAPER_GAIN_ROWS = (
     ("lambda", "lambda_", "1/s", "Slope of s1 = lambda (y - y_d) + (v - v_d), eq. 20"),
     ("lambda_m", "lambda_m", "m/s3", "Twisting gain when s1 s1_dot <= 0, eq. 34"),
     ("lambda_M", "lambda_M", "m/s3", "Twisting gain when s1 s1_dot > 0, eq. 34"),
@@ -301,21 +304,33 @@ _GAIN_ROWS = (
     ("C1", "C1", "Pa/s", "Bound on the pressure-loop perturbation, eq. 32"),
     ("k1", "k1", "Pa/s", "Margin of the pressure law v2 = -(C1 + k1) sgn(s2), eq. 33"),
     ("tau_a", "tau_a", "s", "Time constant of the filter on the differentiated velocity"),
+)
+#: The super-twisting pressure law's gains (S3).
+_SUPER_TWISTING_PRESSURE_ROWS = (
     ("st_margin", "st_margin", "1", "Super-twisting integral gain k2 as a multiple of L_p (> 1)"),
     ("L_p", "L_p", "Pa/s2", "Bound on the derivative of the pressure-loop perturbation, from "
      "which the super-twisting gains follow"),
+)
+#: Levant's differentiator (its order, an Integer, follows these rows).
+_LEVANT_ROWS = (
     ("L_a", "L_a", "m/s^(n+2)", "Filtering constant of Levant's differentiator of order n "
      "(diff_order) of the velocity"),
 )
-#: Gains of the options beyond the paper's first round (new rows, appended after diff_order).
-_NEW_GAIN_ROWS = (
+#: The continuous position laws' gains.
+_CONTINUOUS_POSITION_ROWS = (
     ("L_y", "L_y", "m/s4", "Bound on the derivative of the position-loop perturbation, from "
      "which the gains of the continuous position laws follow"),
     ("c_sigma", "c_sigma", "1/s", "Slope c of sigma = s1' + c s1 of the super-twisting "
      "position law"),
+)
+#: The high-gain observer's bandwidths.
+_OBSERVER_ROWS = (
     ("obs_omega", "obs_omega", "rad/s", "Bandwidth of the high-gain observer of position, "
      "velocity and unmodelled acceleration"),
     ("obs_lp", "obs_lp", "1/s", "Bandwidth of the observer's pressure correction"),
+)
+#: The observer's Coulomb friction and its feedforward.
+_OBSERVER_FRICTION_ROWS = (
     ("obs_F_c", "obs_F_c", "N", "Nominal Coulomb friction in the observer's prediction "
      "(0: model (3) alone)"),
     ("obs_v_c", "obs_v_c", "m/s", "Velocity scale of the observer's friction "
@@ -324,6 +339,9 @@ _NEW_GAIN_ROWS = (
      "F_ff tanh(v_d / v_ff) on the desired velocity while the reference moves, instead of "
      "the term on the estimate (0: none)"),
     ("obs_v_ff", "obs_v_ff", "m/s", "Velocity scale of the observer's friction feedforward"),
+)
+#: The observer's and the continuous laws' start of motion (obs_reset: a flag, 0 or 1).
+_START_OF_MOTION_ROWS = (
     ("obs_reset", "obs_reset", "1", "1 = the observer's unmodelled acceleration restarts from 0 "
      "at each start of motion of the reference, 0 = never"),
     ("start_window", "start_window", "s", "Start-of-motion window: for this long after each "
@@ -333,6 +351,9 @@ _NEW_GAIN_ROWS = (
      "window (0: obs_omega)"),
     ("L_y_start", "L_y_start", "m/s4", "L_y of the continuous position law in the "
      "start-of-motion window (0: L_y)"),
+)
+#: The observer's LuGre friction model.
+_LUGRE_ROWS = (
     ("lugre_sigma0", "lugre_sigma0", "N/m", "Bristle stiffness of the observer's LuGre "
      "friction model, which replaces the nominal viscous friction when > 0 (0: none)"),
     ("lugre_F_C", "lugre_F_C", "N", "Coulomb force of the observer's LuGre model"),
@@ -342,9 +363,20 @@ _NEW_GAIN_ROWS = (
     ("lugre_sigma1", "lugre_sigma1", "N.s/m", "Bristle damping of the observer's LuGre model"),
     ("lugre_sigma2", "lugre_sigma2", "N.s/m", "Viscous coefficient of the observer's LuGre "
      "model"),
+)
+#: The decoupling's allocation under saturation (a flag, 0 or 1).
+_ALLOCATION_ROWS = (
     ("allocate", "allocate", "1", "1 = when u_N would saturate, u_P takes the rest of the "
      "position row and the pressure reference is given up, 0 = never"),
 )
+
+
+
+def _tunable(*groups):
+    """The tunable Real parameters of row groups (a flag's start value as 0.0 or 1.0)."""
+    return [Var(name, "parameter", "tunable", unit, desc, float(_GAINS[fld]), 0.0, _INF,
+                field=fld) for rows in groups for name, fld, unit, desc in rows]
+
 
 CONTROLLER_VARIABLES = (
     Var("law", "parameter", "fixed", "", "Position law: 1 = twisting (34), 2 = prescribed "
@@ -362,16 +394,15 @@ CONTROLLER_VARIABLES = (
     Var("differentiator", "parameter", "fixed", "", "Derivative of the measured velocity: "
         "1 = filtered difference, 2 = Levant's robust exact differentiator",
         DIFFERENTIATORS["difference"], 1, 2, type="Integer"),
-    *(Var(name, "parameter", "tunable", unit, desc, _GAINS[fld], 0.0, _INF, field=fld)
-      for name, fld, unit, desc in _GAIN_ROWS),
+    *_tunable(_PAPER_GAIN_ROWS, _SUPER_TWISTING_PRESSURE_ROWS, _LEVANT_ROWS),
     Var("diff_order", "parameter", "fixed", "", "Order of Levant's differentiator "
         "({} to {})".format(*INTEGER_GAIN_RANGES["diff_order"]),
         _GAINS["diff_order"], *INTEGER_GAIN_RANGES["diff_order"], type="Integer"),
     Var("observer", "parameter", "fixed", "", "State observer: 1 = none (the measurements), "
         "2 = high-gain observer on model (3) driven by the known inputs", OBSERVERS["none"], 1,
         len(OBSERVERS), type="Integer"),
-    *(Var(name, "parameter", "tunable", unit, desc, _GAINS[fld], 0.0, _INF, field=fld)
-      for name, fld, unit, desc in _NEW_GAIN_ROWS),
+    *_tunable(_CONTINUOUS_POSITION_ROWS, _OBSERVER_ROWS, _OBSERVER_FRICTION_ROWS,
+              _START_OF_MOTION_ROWS, _LUGRE_ROWS, _ALLOCATION_ROWS),
     Var("obs_delay", "parameter", "fixed", "", "Samples by which the inputs reach the "
         "chambers late in the observer's prediction ({} to {})".format(
             *INTEGER_GAIN_RANGES["obs_delay"]), _GAINS["obs_delay"],
@@ -521,7 +552,9 @@ def _params_of(table, sources, prefix=""):
             continue
         for src in sources:
             if var.library_field in src:
-                out[var.name] = src[var.library_field]
+                value = src[var.library_field]
+                # a flag (bool) is a Real 0 or 1 in the FMU
+                out[var.name] = float(value) if isinstance(value, bool) else value
                 break
     return out
 

@@ -10,8 +10,11 @@ Units are SI throughout; pressures are absolute [Pa].
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
-from types import MappingProxyType
+from dataclasses import dataclass
+
+from .checks import Validated as _Validated
+from .checks import check_in, check_range
+from .gains import INTEGER_GAIN_RANGES, LUGRE_PRESET, ControllerGains  # (re-exported)
 
 __all__ = [
     "BenchParameters",
@@ -46,59 +49,6 @@ T0_ISO = 293.15
 SEED_MAX = 2**31 - 1
 #: Largest initial speed accepted [m/s].
 V0_MAX = 100.0
-
-
-def check_range(name, value, low=None, high=None, *, low_open=True, high_open=False):
-    """Check that a parameter is a finite number within a range.
-
-    Parameters
-    ----------
-    name : str
-        Parameter name, used in the message.
-    value : float
-        Value to check.
-    low, high : float or None
-        Bounds of the allowed range (None: unbounded on that side).
-    low_open, high_open : bool
-        Whether the corresponding bound is excluded.
-
-    Returns
-    -------
-    float
-        ``value`` as a float.
-
-    Raises
-    ------
-    ValueError
-        If ``value`` is NaN, infinite or outside the range; the message names the
-        parameter, its value and the allowed range.
-
-    Examples
-    --------
-    >>> check_range("M", 17.0, 0.0)
-    17.0
-    >>> check_range("M", -1.0, 0.0)
-    Traceback (most recent call last):
-    ...
-    ValueError: parameter M = -1.0 is outside the allowed range (0, inf)
-    """
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"parameter {name} = {value!r} is not a number") from None
-    lo_txt = "-inf" if low is None else (str(low) if isinstance(low, int) else f"{low:g}")
-    hi_txt = "inf" if high is None else (str(high) if isinstance(high, int) else f"{high:g}")
-    opening = "(" if low_open or low is None else "["
-    closing = ")" if high_open or high is None else "]"
-    rng = f"{opening}{lo_txt}, {hi_txt}{closing}"
-    bad = not math.isfinite(x)
-    if low is not None and (x <= low if low_open else x < low):
-        bad = True
-    if high is not None and (x >= high if high_open else x > high):
-        bad = True
-    if bad:
-        raise ValueError(f"parameter {name} = {value!r} is outside the allowed range {rng}")
-    return x
 
 
 #: Accepted range of each bench parameter: (low, high, low_open, high_open), SI units. The
@@ -142,31 +92,6 @@ SENSOR_RANGES = {
     "p_range": (0.0, 1e7, True, False),
     "seed": (0, SEED_MAX, False, False),
 }
-
-
-def check_in(name, value, ranges):
-    """:func:`check_range` against ``ranges[name]`` (a table of this module)."""
-    low, high, low_open, high_open = ranges[name]
-    return check_range(name, value, low, high, low_open=low_open, high_open=high_open)
-
-
-class _Validated:
-    """Mixin: ``replace`` returning a re-validated copy, and ``as_dict``."""
-
-    def replace(self, **changes):
-        """Return a validated copy with some fields changed."""
-        names = {f.name for f in fields(self)}
-        for key in changes:
-            if key not in names:
-                raise ValueError(
-                    f"unknown parameter {key!r} for {type(self).__name__}; "
-                    f"known: {', '.join(sorted(names))}"
-                )
-        return replace(self, **changes)
-
-    def as_dict(self):
-        """Return the parameters as a ``{name: float}`` dictionary."""
-        return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
 @dataclass(frozen=True)
@@ -352,186 +277,6 @@ def effects_for(fidelity):
     if fidelity in ("realistic", "bench"):
         return REALISTIC_EFFECTS, SensorParameters()
     raise ValueError(f"plant fidelity {fidelity!r} is not one of {', '.join(PLANT_FIDELITIES)}")
-
-
-#: The integer gains of :class:`ControllerGains` and their allowed ranges (bounds included):
-#: ``{name: (low, high)}``.
-INTEGER_GAIN_RANGES = MappingProxyType({"diff_order": (1, 5), "obs_delay": (0, 50)})
-
-
-#: LuGre friction of the ``bench`` preset (Canudas de Wit et al. 1995): breakaway and Coulomb
-#: forces [N], Stribeck velocity [m/s], bristle stiffness [N/m], damping and viscous
-#: coefficients [N.s/m]; the defaults of BenchEffects and of the controller's friction model.
-LUGRE_PRESET = MappingProxyType({"F_s": 80.0, "F_C": 50.0, "v_s": 0.0096, "sigma0": 3e4,
-                                 "sigma1": 290.0, "sigma2": 77.0})
-
-
-@dataclass(frozen=True)
-class ControllerGains(_Validated):
-    """Gains of the sliding-mode controller (paper, section III).
-
-    Parameters
-    ----------
-    lambda_ : float
-        Slope of the position sliding variable s1 = lambda (y - y_d) + (v - v_d) [1/s] (20).
-    lambda_m, lambda_M : float
-        Twisting gains (34) [m/s3], lambda_M > lambda_m > 0.
-    alpha : float
-        Gain of the prescribed convergence law (35) [m/s3].
-    k : float
-        Coefficient of g(s1) = -k |s1|^(1/2) sgn(s1) (36) [m^(1/2)/s^(3/2)].
-    C1 : float
-        Bound (32) on the pressure-loop perturbation [Pa/s].
-    k1 : float
-        Margin of the pressure law v2 = -(C1 + k1) sgn(s2) (33) [Pa/s].
-    tau_a : float
-        Time constant of the first-order filter on the differentiated velocity [s]
-        (0: raw backward difference).
-    L_p : float
-        Bound on the time derivative of the pressure-loop perturbation [Pa/s2], from which
-        the super-twisting gains follow (``control.super_twisting_gains``, condition S3).
-    st_margin : float
-        Ratio k2 / L_p of the super-twisting integral gain to that bound [-], > 1.
-    L_a : float
-        Filtering constant of Levant's differentiator of the measured velocity: Lipschitz
-        constant of its highest estimated derivative [m/s^(n+2)] for order n (jerk rate
-        for n = 2, jerk for n = 1).
-    diff_order : int
-        Order n of Levant's differentiator, in 1..5 (it estimates v, a, ..., v^(n)).
-    L_y : float
-        Bound on the time derivative of the perturbation of the position loop (29) [m/s4],
-        from which the gains of the continuous position laws follow
-        (``control.continuous_twisting_gains``, ``control.super_twisting_gains``).
-    c_sigma : float
-        Slope c of sigma = s1' + c s1 of the super-twisting position law [1/s].
-    obs_omega : float
-        Bandwidth of the high-gain observer of position, velocity and unmodelled
-        acceleration [rad/s].
-    obs_lp : float
-        Bandwidth of the observer's pressure correction [1/s].
-    obs_F_c : float
-        Nominal Coulomb friction in the observer's prediction [N] (0: model (3) alone).
-    obs_v_c : float
-        Velocity scale of that friction's regularisation F_c tanh(v / v_c) [m/s].
-    obs_F_ff : float
-        Coulomb friction feedforward in the observer's prediction [N]: while the reference
-        moves, obs_F_ff tanh(v_d / obs_v_ff) on the desired velocity v_d replaces the term on
-        the estimated velocity; it vanishes at rest, where a friction with stiction is static
-        and its sign unknown (0: none, the term on the estimate throughout).
-    obs_v_ff : float
-        Velocity scale of that feedforward [m/s].
-    obs_reset : float
-        1: the observer's estimate d^ of the unmodelled acceleration restarts from 0 at each
-        start of motion (the first sample where the desired velocity leaves 0), where a
-        friction with stiction, which d^ held at rest, reverses; 0: never (default) [-].
-    start_window : float
-        Length of the start-of-motion window [s]: for that long after each start of motion
-        (the first sample where the desired velocity leaves 0) the observer runs at
-        obs_omega_start and the continuous position law takes its gains from L_y_start
-        (0: no window, default). The friction turns from static to sliding there, a step
-        of unmodelled force that the bandwidth of the rest of the motion follows slowly.
-    obs_omega_start : float
-        Observer bandwidth inside that window [rad/s] (0: obs_omega).
-    L_y_start : float
-        L_y of the continuous position law inside that window [m/s4] (0: L_y).
-    obs_delay : int
-        Samples by which the inputs reach the chambers late in the observer's prediction, in
-        0..50: the inputs issued are held back that many samples before they drive model (3)
-        (the board's computation delay, the lines' transport delay and the spool's lag of
-        a real bench; 0: at once, default) [-].
-    lugre_sigma0 : float
-        Bristle stiffness of a LuGre friction model in the observer [N/m] (0: none, default).
-        When > 0 the observer's prediction and acceleration estimate use the force
-        F^ = sigma0 z^ + sigma1 z^' + sigma2 v^ of a bristle state z^ driven by the estimated
-        velocity, instead of the nominal viscous friction b v and of obs_F_c / obs_F_ff, and
-        its rate F^' / M enters the jerk feedforward of (28). Its parameters are the
-        bench's, identified (:func:`pneumo_fmu.studies.commission.identify_lugre`); the
-        defaults are the ``bench`` preset's (:data:`LUGRE_PRESET`).
-    lugre_F_C, lugre_F_s : float
-        Coulomb and breakaway forces of that model [N], lugre_F_s >= lugre_F_C > 0.
-    lugre_v_s : float
-        Its Stribeck velocity [m/s].
-    lugre_sigma1, lugre_sigma2 : float
-        Its bristle damping and viscous coefficient [N.s/m].
-    allocate : float
-        1: when the position row of (27) asks u_N for more than its saturation, u_N stays
-        saturated and u_P takes the rest of the row, giving up the pressure reference for as
-        long; 0: never (default) [-].
-    """
-
-    lambda_: float = 20.0
-    lambda_m: float = 40.0
-    lambda_M: float = 150.0
-    alpha: float = 120.0
-    k: float = 10.0
-    C1: float = 1.0e5
-    k1: float = 1.0e5
-    tau_a: float = 2e-3
-    L_p: float = 1.0e5
-    st_margin: float = 2.0
-    L_a: float = 1.0e4
-    diff_order: int = 2
-    L_y: float = 2.0e3
-    c_sigma: float = 20.0
-    obs_omega: float = 150.0
-    obs_lp: float = 100.0
-    obs_F_c: float = 0.0
-    obs_v_c: float = 0.01
-    obs_F_ff: float = 0.0
-    obs_v_ff: float = 0.01
-    obs_reset: float = 0.0
-    start_window: float = 0.0
-    obs_omega_start: float = 0.0
-    L_y_start: float = 0.0
-    obs_delay: int = 0
-    lugre_sigma0: float = 0.0
-    lugre_F_C: float = LUGRE_PRESET["F_C"]
-    lugre_F_s: float = LUGRE_PRESET["F_s"]
-    lugre_v_s: float = LUGRE_PRESET["v_s"]
-    lugre_sigma1: float = LUGRE_PRESET["sigma1"]
-    lugre_sigma2: float = LUGRE_PRESET["sigma2"]
-    allocate: float = 0.0
-
-    def __post_init__(self):
-        for name in ("lambda_", "lambda_m", "lambda_M", "alpha", "k"):
-            check_range(name, getattr(self, name), 0.0)
-        check_range("C1", self.C1, 0.0, low_open=False)
-        check_range("k1", self.k1, 0.0)
-        check_range("tau_a", self.tau_a, 0.0, low_open=False)
-        check_range("L_p", self.L_p, 0.0)
-        check_range("st_margin", self.st_margin, 1.0)
-        check_range("L_a", self.L_a, 0.0)
-        check_range("L_y", self.L_y, 0.0)
-        check_range("c_sigma", self.c_sigma, 0.0)
-        check_range("obs_omega", self.obs_omega, 0.0)
-        check_range("obs_lp", self.obs_lp, 0.0)
-        check_range("obs_F_c", self.obs_F_c, 0.0, low_open=False)
-        check_range("obs_v_c", self.obs_v_c, 0.0)
-        check_range("obs_F_ff", self.obs_F_ff, 0.0, low_open=False)
-        check_range("obs_v_ff", self.obs_v_ff, 0.0)
-        if self.obs_reset not in (0.0, 1.0):
-            raise ValueError(f"parameter obs_reset = {self.obs_reset!r} is not 0 or 1")
-        check_range("start_window", self.start_window, 0.0, low_open=False)
-        check_range("obs_omega_start", self.obs_omega_start, 0.0, low_open=False)
-        check_range("L_y_start", self.L_y_start, 0.0, low_open=False)
-        check_range("lugre_sigma0", self.lugre_sigma0, 0.0, low_open=False)
-        check_range("lugre_F_C", self.lugre_F_C, 0.0)
-        check_range("lugre_F_s", self.lugre_F_s, self.lugre_F_C, low_open=False)
-        check_range("lugre_v_s", self.lugre_v_s, 0.0)
-        check_range("lugre_sigma1", self.lugre_sigma1, 0.0, low_open=False)
-        check_range("lugre_sigma2", self.lugre_sigma2, 0.0, low_open=False)
-        if self.allocate not in (0.0, 1.0):
-            raise ValueError(f"parameter allocate = {self.allocate!r} is not 0 or 1")
-        for name, (low, high) in INTEGER_GAIN_RANGES.items():
-            value = getattr(self, name)
-            check_range(name, value, low, high, low_open=False)
-            if value != int(value):
-                raise ValueError(f"parameter {name} = {value!r} is not an integer in "
-                                 f"[{low}, {high}]")
-        if not self.lambda_M > self.lambda_m:
-            raise ValueError(
-                f"parameter lambda_M = {self.lambda_M!r} must exceed lambda_m = {self.lambda_m!r}"
-            )
 
 
 def equilibrium_p_N(p_P, bench):
