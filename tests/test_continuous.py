@@ -224,7 +224,7 @@ def test_continuous_preset_with_twice_the_coulomb_friction():
 
 
 def test_observer_input_delay_holds_the_inputs_back_by_its_samples():
-    """With obs_delay = n the observer's prediction is driven by the input issued n samples
+    """With obs_delay = n the observer's prediction is driven by the input sent n samples
     before the one a delay-free observer uses; the pending inputs are part of the state."""
     from pneumo_fmu.model.control import model_observer
 
@@ -232,28 +232,28 @@ def test_observer_input_delay_holds_the_inputs_back_by_its_samples():
     assert gains.obs_delay == 3
     ctrl = SlidingModeController("super-twisting", gains, Ts=1e-3, observer="high-gain")
     meas, ref = (-0.125, 0.0, 3e5, 3.3e5), (-0.124, 0.0, 0.0, 0.0, 3.1e5, 0.0)
-    issued, states = [], []
+    sent, states = [], []
     for _ in range(12):
         x_obs = ctrl.state_observer.x_obs
         states.append(None if x_obs is None else list(x_obs))
-        issued.append(ctrl.outputs[:2])
+        sent.append(ctrl.outputs[:2])
         ctrl.step(meas, ref)
-    # sample 10 predicted the last period with the input issued at sample 10 - 1 - 3
+    # sample 10 predicted the last period with the input sent at sample 10 - 1 - 3
     g, cm = ctrl.gains, ctrl.model
-    expected = model_observer(states[10], meas, issued[10 - 3], 1e-3, cm, g.obs_omega, g.obs_lp,
+    expected = model_observer(states[10], meas, sent[10 - 3], 1e-3, cm, g.obs_omega, g.obs_lp,
                               g.obs_F_c, g.obs_v_c, g.obs_F_ff, 0.0, g.obs_v_ff)
-    at_once = model_observer(states[10], meas, issued[10], 1e-3, cm, g.obs_omega, g.obs_lp,
+    at_once = model_observer(states[10], meas, sent[10], 1e-3, cm, g.obs_omega, g.obs_lp,
                              g.obs_F_c, g.obs_v_c, g.obs_F_ff, 0.0, g.obs_v_ff)
     assert expected[3:] != at_once[3:]  # the inputs differ enough to tell them apart
     other = SlidingModeController("super-twisting", gains, Ts=1e-3, observer="high-gain")
     other.set_state({**ctrl.get_state(), "x_obs": states[10],
-                     "u_pending": [list(u) for u in issued[7:10]],
-                     "outputs": [*issued[10], 0.0, 0.0, 0.0, 0.0]})
+                     "u_pending": [list(u) for u in sent[7:10]],
+                     "outputs": [*sent[10], 0.0, 0.0, 0.0, 0.0]})
     observed = other.state_observer.observe(meas, 1e-3, 0.0, False, False, other.outputs[:2],
                                              other.model)
     assert list(observed[2:4]) == expected[3:5]
-    assert other.state_observer.u_pending == [issued[8], issued[9], issued[10]]
-    assert len(ctrl.get_state()["u_pending"]) == 3 and any(u != (0.0, 0.0) for u in issued)
+    assert other.state_observer.u_pending == [sent[8], sent[9], sent[10]]
+    assert len(ctrl.get_state()["u_pending"]) == 3 and any(u != (0.0, 0.0) for u in sent)
     with pytest.raises(ValueError, match="pending inputs"):
         other.set_state({**ctrl.get_state(), "u_pending": []})
     with pytest.raises(ValueError, match="obs_delay"):

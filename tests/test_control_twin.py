@@ -114,7 +114,7 @@ def test_one_place_decides_which_presets_the_twin_runs():
         config = preset_config(name)
         return config.make_controller(config.controller_model())
 
-    assert control.twin_refusal(controller("paper"), compiled_only=False) is None
+    assert control.twin_refusal(controller("paper"), options_only=True) is None
     for name in ("low-chattering", "continuous"):
         assert "the twin has" in control.twin_refusal(controller(name))
         assert controller(name).native is None

@@ -172,7 +172,7 @@ class ControllerGains(Validated):
         L_y of the continuous position law inside that window [m/s4] (0: L_y).
     obs_delay : int
         Samples by which the inputs reach the chambers late in the observer's prediction, in
-        0..50: the inputs issued are held back that many samples before they drive model (3)
+        0..50: the inputs sent are held back that many samples before they drive model (3)
         (the board's computation delay, the lines' transport delay and the spool's lag of
         a real bench; 0: at once, default) [-].
     lugre_sigma0 : float

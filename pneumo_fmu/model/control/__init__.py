@@ -8,7 +8,12 @@ One concept per module:
   the static feedback (25)-(28), the allocation under saturation);
 - :mod:`.laws`: the sliding-mode laws, explicit and implicit, and their gain formulas;
 - :mod:`.estimators`: Levant's differentiator, the model observer and its friction models;
-- :mod:`.controller`: :class:`SlidingModeController`, the sampled controller;
+- :mod:`.switching`: the position and pressure laws as objects, chosen once, each owning its
+  gains and integral term;
+- :mod:`.estimation`: the estimators as objects (differentiators, model observer, motion
+  clock), each owning its state;
+- :mod:`.controller`: :class:`SlidingModeController`, the sampled controller, and
+  :func:`twin_refusal`, which decides where its compiled twin runs;
 - :mod:`.tuning`: the gains' sufficient conditions and the bounds they need.
 
 Every public name is re-exported here.

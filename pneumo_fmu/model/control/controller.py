@@ -164,7 +164,7 @@ class SlidingModeController:
                                    self.clock, self.state_observer) if p is not None]
         self._derive()
         #: True when every option is the paper's (the default)
-        self.paper = twin_refusal(self, compiled_only=False) is None
+        self.paper = twin_refusal(self, options_only=True) is None
         self.reset()
 
     def _derive(self):
@@ -322,7 +322,7 @@ class SlidingModeController:
         return w1, w2, z_next
 
 
-def twin_refusal(controller, gains=None, compiled_only=True):
+def twin_refusal(controller, gains=None, options_only=False):
     """Why the compiled twin cannot run a controller's configuration (None: it can).
 
     The one place that decides it: the twin computes the paper's step only (the twisting or
@@ -335,9 +335,9 @@ def twin_refusal(controller, gains=None, compiled_only=True):
     controller : SlidingModeController
     gains : ControllerGains, optional
         Gains to check instead of the controller's.
-    compiled_only : bool
-        Also refuse where the twin is not built or the numbers are not plain floats
-        (False: the options alone).
+    options_only : bool
+        Look at the options alone (default: also at the gains' allocation, whether the twin
+        is built and whether the numbers are plain floats).
 
     Returns
     -------
@@ -356,7 +356,7 @@ def twin_refusal(controller, gains=None, compiled_only=True):
         return f"observer {c.observer!r} (the twin has none)"
     if c.equivalent_control:
         return "equivalent control (the twin has none)"
-    if not compiled_only:
+    if options_only:
         return None
     if g.allocate:
         return "allocate (the twin has no allocation)"

@@ -183,7 +183,7 @@ class MotionClock:
 
 class ModelObserver:
     """The high-gain observer on model (3) (:func:`~.estimators.model_observer`), driven by
-    the inputs issued ``gains.obs_delay`` samples before, with the Coulomb feedforward of
+    the inputs sent ``gains.obs_delay`` samples before, with the Coulomb feedforward of
     ``gains.obs_F_c``/``obs_F_ff`` or the LuGre model of ``gains.lugre_sigma0`` > 0.
 
     Parameters
@@ -206,7 +206,7 @@ class ModelObserver:
         """Forget the past samples."""
         #: estimate (y, v, d, p_P, p_N) (None before the first sample)
         self.x_obs = None
-        #: inputs issued but not yet at the chambers in the prediction, oldest first
+        #: inputs sent but not yet at the chambers in the prediction, oldest first
         self.u_pending = [(0.0, 0.0)] * int(self.gains.obs_delay)
         #: bristle state [m] and force [N] of the LuGre model, and the force's rate over
         #: the last sample [N/s]
@@ -234,12 +234,12 @@ class ModelObserver:
         start, in_window : bool
             From the :class:`MotionClock`.
         u : tuple of float
-            ``(u_P, u_N)`` [V] issued at the previous sample.
+            ``(u_P, u_N)`` [V] sent at the previous sample.
         cm : ControllerModel
         """
         g = self.gains
         omega = g.obs_omega_start if in_window and g.obs_omega_start > 0.0 else g.obs_omega
-        # issued at the last sample, held over the last period, but reaching the chambers
+        # sent at the last sample, held over the last period, but reaching the chambers
         # obs_delay samples later
         if self.u_pending:
             u, self.u_pending = self.u_pending[0], [*self.u_pending[1:], u]
