@@ -140,3 +140,37 @@ def test_model_based_acceleration_is_exact_on_the_model():
 def test_controller_rejects_bad_options(kwargs, match):
     with pytest.raises(ValueError, match=match):
         SlidingModeController(**kwargs)
+
+
+@pytest.mark.parametrize("law", ["twisting", "prescribed", "continuous-twisting",
+                                 "discontinuous-integral", "super-twisting"])
+@pytest.mark.parametrize("options", [
+    {},
+    {"pressure_law": "super-twisting", "discretization": "implicit"},
+    {"differentiator": "levant", "observer": "high-gain"},
+])
+def test_the_options_are_objects_chosen_once_owning_disjoint_state_keys(law, options):
+    from pneumo_fmu.model.control import estimation, switching
+    from pneumo_fmu.model.control.controller import STATE_KEYS
+
+    ctrl = SlidingModeController(law, **options)
+    position = {"twisting": switching.Twisting, "prescribed": switching.PrescribedConvergence,
+                "continuous-twisting": switching.ContinuousTwisting,
+                "discontinuous-integral": switching.DiscontinuousIntegral,
+                "super-twisting": switching.SuperTwistingSigma}[law]
+    assert type(ctrl.position) is position
+    assert ctrl.position.implicit == (options.get("discretization") == "implicit")
+    assert isinstance(ctrl.pressure, switching.SuperTwistingPressure
+                      if options.get("pressure_law") else switching.FirstOrderPressure)
+    assert isinstance(ctrl.accel_estimator, estimation.LevantEstimator
+                      if options.get("differentiator") else estimation.FilteredDifference)
+    assert (ctrl.state_observer is None) == ("observer" not in options)
+    assert (ctrl.clock is None) == ("observer" not in options and not position.needs_clock)
+    owned = [k for part in ctrl._parts for k in part.state_keys]
+    assert len(owned) == len(set(owned)) and set(owned) <= set(STATE_KEYS)
+    ctrl.step((0.01, 0.0, 3e5, 2.5e5), (0.0, 0.01, 0.0, 0.0, 3e5, 0.0))
+    state = ctrl.get_state()
+    assert tuple(state) == STATE_KEYS
+    other = SlidingModeController(law, **options)
+    other.set_state(state)
+    assert other.get_state() == state
