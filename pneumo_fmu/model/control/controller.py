@@ -21,14 +21,7 @@ from .feedback import (
     decouple,
     feedback_A,
 )
-from .options import (
-    ACCEL_ESTIMATORS,
-    DIFFERENTIATORS,
-    DISCRETIZATIONS,
-    LAWS,
-    OBSERVERS,
-    PRESSURE_LAWS,
-)
+from .options import OPTIONS
 from .switching import (
     FirstOrderPressure,
     PrescribedConvergence,
@@ -125,16 +118,11 @@ class SlidingModeController:
     def __init__(self, law="twisting", gains=None, model=None, Ts=1e-3, accel="differentiate",
                  pressure_law="smc", discretization="explicit", equivalent_control=False,
                  differentiator="difference", observer="none", compiled=None):
-        if law not in LAWS:
-            raise ValueError(f"law {law!r} is not one of {', '.join(LAWS)}")
-        if accel not in ACCEL_ESTIMATORS:
-            raise ValueError(
-                f"acceleration estimator {accel!r} is not one of {', '.join(ACCEL_ESTIMATORS)}"
-            )
-        _check_option("pressure law", pressure_law, PRESSURE_LAWS)
-        _check_option("discretization", discretization, DISCRETIZATIONS)
-        _check_option("differentiator", differentiator, DIFFERENTIATORS)
-        _check_option("observer", observer, OBSERVERS)
+        for what, value in (("law", law), ("acceleration estimator", accel),
+                            ("pressure law", pressure_law), ("discretization", discretization),
+                            ("differentiator", differentiator), ("observer", observer)):
+            if value not in OPTIONS[what]:
+                raise ValueError(f"{what} {value!r} is not one of {', '.join(OPTIONS[what])}")
         if not isinstance(equivalent_control, bool):
             raise ValueError(f"equivalent_control = {equivalent_control!r} is not a bool")
         if not (compiled is None or isinstance(compiled, bool)):
@@ -429,7 +417,3 @@ def _friction_model(model, lugre):
         model.b = 0.0
     return model
 
-
-def _check_option(what, value, table):
-    if value not in table:
-        raise ValueError(f"{what} {value!r} is not one of {', '.join(table)}")

@@ -22,33 +22,38 @@ def _model_acceleration(p_P, p_N, v, cm):
     return (cm.S_P * p_P - cm.S_N * p_N - cm.b * v - cm.F_ext) / cm.M
 
 
-class FilteredDifference:
-    """The paper's acceleration estimate: the backward difference of the measured velocity,
-    low-passed with ``gains.tau_a`` [s] (or, with ``model_accel``, the nominal F / M).
+class _Differentiator:
+    """An estimator of the velocity and the acceleration from the measured velocity.
 
     Parameters
     ----------
     gains : ControllerGains
     model_accel : bool
-        Use the nominal model's acceleration instead of differentiating (``accel="model"``).
+        Use the nominal model's acceleration (``accel="model"``).
     """
-
-    state_keys = ("v_prev", "a_est", "started")
 
     def __init__(self, gains, model_accel):
         self.gains = gains
         self.model_accel = model_accel
         self.reset()
 
+    def set_gains(self, gains):
+        """Read the gains from ``gains`` from the next sample on."""
+        self.gains = gains
+
+
+class FilteredDifference(_Differentiator):
+    """The paper's acceleration estimate: the backward difference of the measured velocity,
+    low-passed with ``gains.tau_a`` [s] (or, with ``model_accel``, the nominal F / M
+    instead of differentiating)."""
+
+    state_keys = ("v_prev", "a_est", "started")
+
     def reset(self):
         """Forget the past samples."""
         self.v_prev = 0.0
         self.a_est = 0.0
         self.started = False
-
-    def set_gains(self, gains):
-        """Read ``tau_a`` from ``gains`` from the next sample on."""
-        self.gains = gains
 
     def estimate(self, y, v, p_P, p_N, h, cm):
         """``(v [m/s], a [m/s2])`` at this sample (v is the measured velocity)."""
@@ -75,24 +80,13 @@ class FilteredDifference:
         self.v_prev, self.a_est, self.started = state["v_prev"], state["a_est"], state["started"]
 
 
-class LevantEstimator:
+class LevantEstimator(_Differentiator):
     """Levant's robust exact differentiator (D1) of order ``gains.diff_order`` and filtering
     constant ``gains.L_a``: z_0 replaces the measured velocity, z_1 is the acceleration
-    (plus the nominal F / M as the known part of v' with ``model_accel``).
-
-    Parameters
-    ----------
-    gains : ControllerGains
-    model_accel : bool
-        Give the differentiator the nominal model's acceleration as the known part of v'.
-    """
+    (plus the nominal F / M as the known part of v' with ``model_accel``; the order stays
+    what it was at construction)."""
 
     state_keys = ("a_est", "started", "z_diff")
-
-    def __init__(self, gains, model_accel):
-        self.gains = gains
-        self.model_accel = model_accel
-        self.reset()
 
     def reset(self):
         """Forget the past samples."""
@@ -101,10 +95,6 @@ class LevantEstimator:
         #: estimates z_0..z_n of the differentiator (v, a, ...)
         self.z_diff = [0.0] * (int(self.gains.diff_order) + 1)
         self.v_est = 0.0
-
-    def set_gains(self, gains):
-        """Read ``L_a`` from ``gains`` from the next sample on (the order stays)."""
-        self.gains = gains
 
     def estimate(self, y, v, p_P, p_N, h, cm):
         """``(v [m/s], a [m/s2])`` at this sample: the differentiator's z_0 and z_1."""

@@ -5,7 +5,7 @@ takes for it), or lists the names where the option is no FMU parameter of its ow
 """
 
 __all__ = ["LAWS", "CONTINUOUS_LAWS", "ACCEL_ESTIMATORS", "PRESSURE_LAWS", "DISCRETIZATIONS",
-           "DIFFERENTIATORS", "OBSERVERS"]
+           "DIFFERENTIATORS", "OBSERVERS", "OPTIONS"]
 
 #: convergence law (35)-(36), and three continuous laws beyond the paper (see
 #: :data:`CONTINUOUS_LAWS`).
@@ -31,3 +31,9 @@ DIFFERENTIATORS = {"difference": 1, "levant": 2}
 #: (:func:`model_observer`).
 OBSERVERS = {"none": 1, "high-gain": 2}
 #: Coefficients lambda_0, ..., lambda_n of Levant's differentiator of order n in the
+
+#: Every option of :class:`~pneumo_fmu.model.control.controller.SlidingModeController` with a
+#: table of names, by its name in messages: ``{what: table}``.
+OPTIONS = {"law": LAWS, "acceleration estimator": ACCEL_ESTIMATORS, "pressure law": PRESSURE_LAWS,
+           "discretization": DISCRETIZATIONS, "differentiator": DIFFERENTIATORS,
+           "observer": OBSERVERS}

@@ -68,8 +68,9 @@ class Twisting(_PositionLaw):
     def switch(self, s1, s1_dot, h, in_window=False):
         """w1 [m/s3] at this sample."""
         g = self.gains
-        return (implicit_twisting(s1, s1_dot, g.lambda_m, g.lambda_M, h) if self.implicit
-                else twisting(s1, s1_dot, g.lambda_m, g.lambda_M))
+        if self.implicit:
+            return implicit_twisting(s1, s1_dot, g.lambda_m, g.lambda_M, h)
+        return twisting(s1, s1_dot, g.lambda_m, g.lambda_M)
 
 
 class PrescribedConvergence(_PositionLaw):
@@ -78,8 +79,9 @@ class PrescribedConvergence(_PositionLaw):
     def switch(self, s1, s1_dot, h, in_window=False):
         """w1 [m/s3] at this sample."""
         g = self.gains
-        return (implicit_prescribed_convergence(s1, s1_dot, g.alpha, g.k, h) if self.implicit
-                else prescribed_convergence(s1, s1_dot, g.alpha, g.k))
+        if self.implicit:
+            return implicit_prescribed_convergence(s1, s1_dot, g.alpha, g.k, h)
+        return prescribed_convergence(s1, s1_dot, g.alpha, g.k)
 
 
 class _ContinuousLaw(_PositionLaw):
@@ -199,9 +201,9 @@ class FirstOrderPressure:
     def switch(self, s2, h):
         """``(w2 [Pa/s], z_next)`` at this sample (z_next: None, no integral term)."""
         g = self.gains
-        w2 = implicit_pressure_law(s2, g.C1, g.k1, h) if self.implicit else pressure_law(
-            s2, g.C1, g.k1)
-        return w2, None
+        if self.implicit:
+            return implicit_pressure_law(s2, g.C1, g.k1, h), None
+        return pressure_law(s2, g.C1, g.k1), None
 
     def commit(self, z_next, u_P, u_max):
         """Advance the law's state once u_P is known (nothing to advance)."""
