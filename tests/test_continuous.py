@@ -1,6 +1,5 @@
 """Continuous position laws, the model observer, the minimum-air pressure reference and the
-disturbance scenario (issue: continuous valve commands and the air the second degree of
-freedom can save)."""
+disturbance scenario."""
 
 import math
 
