@@ -42,16 +42,9 @@ def _key_values(text):
 def build_parser():
     """The argument parser of ``pneumo-fmu``."""
     from .model.config import PRESETS
-    from .model.control import (
-        ACCEL_ESTIMATORS,
-        DIFFERENTIATORS,
-        DISCRETIZATIONS,
-        LAWS,
-        OBSERVERS,
-        PRESSURE_LAWS,
-    )
     from .model.params import PLANT_FIDELITIES
-    from .model.reference import PRESSURE_REFERENCES, SCENARIOS
+    from .model.reference import SCENARIOS
+    from .studies.codec import COUPLINGS, OPTIONS
 
     parser = _Parser(prog=PROG, description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -73,7 +66,7 @@ def build_parser():
                      "reference: the monolithic library loop; libcosim: the SSP package in "
                      "libcosim (needs the libcosim extra); ecos: the three FMUs in Vico's "
                      "ecos (needs the ecos extra)")
-    sim.add_argument("--coupling", choices=("gauss-seidel", "jacobi"), default=None,
+    sim.add_argument("--coupling", choices=COUPLINGS, default=None,
                      help="master algorithm of the fmu engine (default: gauss-seidel; "
                      "libcosim and ecos are always jacobi)")
     sim.add_argument("--fmi", type=int, choices=(2, 3), default=2,
@@ -88,30 +81,30 @@ def build_parser():
                      help="named controller configuration: "
                      + "; ".join(f"{p.name}: {p.description}" for p in PRESETS.values())
                      + " (default: paper); the options below override it")
-    sim.add_argument("--law", choices=tuple(LAWS), default=None,
+    sim.add_argument("--law", choices=OPTIONS["law"], default=None,
                      help="position law: twisting (34), prescribed convergence (35)-(36), or "
                      "a continuous law: continuous-twisting, discontinuous-integral, "
                      "super-twisting (on s1' + c s1) (default: the preset's)")
-    sim.add_argument("--pressure-law", choices=tuple(PRESSURE_LAWS), default=None,
+    sim.add_argument("--pressure-law", choices=OPTIONS["pressure_law"], default=None,
                      help="pressure law: smc, the paper's first-order law (33), or "
                      "super-twisting (default: the preset's)")
-    sim.add_argument("--discretization", choices=tuple(DISCRETIZATIONS), default=None,
+    sim.add_argument("--discretization", choices=OPTIONS["discretization"], default=None,
                      help="sampling of the sign functions: explicit (the paper's) or implicit "
                      "(backward Euler) (default: the preset's)")
     sim.add_argument("--equivalent-control", action=argparse.BooleanOptionalAction,
                      default=None, help="compensate the nominal alpha (23) and Phi (24) "
                      "(default: the preset's)")
-    sim.add_argument("--differentiator", choices=tuple(DIFFERENTIATORS), default=None,
+    sim.add_argument("--differentiator", choices=OPTIONS["differentiator"], default=None,
                      help="derivative of the measured velocity: difference (filtered, the "
                      "paper's) or levant (default: the preset's)")
-    sim.add_argument("--observer", choices=tuple(OBSERVERS), default=None,
+    sim.add_argument("--observer", choices=OPTIONS["observer"], default=None,
                      help="state observer: none (the measurements, the paper's) or high-gain "
                      "(on model (3), driven by the known inputs) (default: the preset's)")
     sim.add_argument("--scenario", choices=SCENARIOS, default="tracking",
                      help="reference: tracking (+/-125 mm moves and dwells), convergence, or "
                      "disturbance (tracking with a 50 N load step during the high dwell) "
                      "(default: tracking)")
-    sim.add_argument("--pressure-reference", choices=tuple(PRESSURE_REFERENCES), default=None,
+    sim.add_argument("--pressure-reference", choices=OPTIONS["pressure_reference"], default=None,
                      help="pressure reference: paper (the profile between p_lo and p_hi, the "
                      "default) or min-air (the lowest pressures the motion allows)")
     sim.add_argument("--plant", choices=PLANT_FIDELITIES, default="realistic",
@@ -120,7 +113,7 @@ def build_parser():
                      help="stop time [s] (default: 8 for tracking, 4 for convergence)")
     sim.add_argument("--step", type=float, default=1e-3, metavar="TS",
                      help="controller sampling period Ts [s] (default: 0.001)")
-    sim.add_argument("--accel", choices=ACCEL_ESTIMATORS, default=None,
+    sim.add_argument("--accel", choices=OPTIONS["accel"], default=None,
                      help="acceleration estimate of the controller: differentiate the measured "
                      "velocity, or the nominal model (default: the preset's, differentiate)")
     sim.add_argument("--seed", type=int, default=None, help="sensor-noise seed (default: 0)")
@@ -177,20 +170,14 @@ def build_parser():
     return parser
 
 
-#: Command-line aliases of gain names (``lambda`` is a Python keyword).
-_GAIN_ALIASES = {"lambda": "lambda_"}
-
-#: What ``--plant-param`` changes, in the order a name without a group is looked up.
-_PLANT_GROUPS = ("plant", "effects", "bench_effects", "sensors")
-
-
 def _gain_names():
     """The controller gains by their command-line names (``--gain``)."""
     from dataclasses import fields
 
     from .model.params import ControllerGains
+    from .studies.codec import FIELD_ALIASES
 
-    aliases = {v: k for k, v in _GAIN_ALIASES.items()}
+    aliases = {v: k for (group, k), v in FIELD_ALIASES.items() if group == "gains"}
     return [aliases.get(f.name, f.name) for f in fields(ControllerGains)]
 
 
@@ -198,76 +185,53 @@ def _plant_parameter_names():
     """The names ``--plant-param`` knows, group by group, for its error message."""
     from dataclasses import fields
 
-    from .model.params import BenchEffects, BenchParameters, RealisticEffects, SensorParameters
+    from .studies.codec import GROUPS, PLANT_GROUPS
 
-    classes = (BenchParameters, RealisticEffects, BenchEffects, SensorParameters)
-    return "; ".join(f"{group}.({', '.join(f.name for f in fields(cls))})"
-                     for group, cls in zip(_PLANT_GROUPS, classes, strict=True))
+    return "; ".join(f"{group}.({', '.join(f.name for f in fields(GROUPS[group]))})"
+                     for group in PLANT_GROUPS)
 
 
 def _plant_changes(pairs, plant):
-    """``{group: {field: value}}`` of the ``--plant-param`` pairs (groups of
-    :data:`_PLANT_GROUPS`, names and kinds as in sweep specs); a ValueError names the
-    parameter and what is allowed."""
-    from .studies.sweep_spec import parameter_kind
+    """Flat ``{group.field: value}`` of the ``--plant-param`` pairs (groups of
+    :data:`~pneumo_fmu.studies.codec.PLANT_GROUPS`, names and kinds as in sweep specs); a
+    ValueError names the parameter and what is allowed."""
+    from .studies.codec import PLANT_GROUPS, plant_key
 
-    changes = {g: {} for g in _PLANT_GROUPS}
+    changes = {}
     for name, value in pairs:
-        if "." in name:
-            key, kind = parameter_kind(name)
-        else:  # the first group that has the name, else the bench parameters' error
-            for group in _PLANT_GROUPS:
-                try:
-                    key, kind = parameter_kind(f"{group}.{name}")
-                    break
-                except ValueError:
-                    continue
-            else:
-                raise ValueError(f"--plant-param {name}: no plant parameter of that name; "
-                                 f"known: {_plant_parameter_names()}")
-        group, _, field_name = key.partition(".")
-        if group not in _PLANT_GROUPS:
+        found = plant_key(name)
+        if found is None:
+            raise ValueError(f"--plant-param {name}: no plant parameter of that name; "
+                             f"known: {_plant_parameter_names()}")
+        key, kind = found
+        if key.partition(".")[0] not in PLANT_GROUPS:
             raise ValueError(f"--plant-param {name}: not a plant parameter; give "
-                             f"{', '.join(g + '.NAME' for g in _PLANT_GROUPS)}")
+                             f"{', '.join(g + '.NAME' for g in PLANT_GROUPS)}")
         if kind == "int":
             if not value.is_integer():
                 raise ValueError(f"--plant-param {name} = {value!r}: an integer is expected")
             value = int(value)
         elif kind != "float":
             raise ValueError(f"--plant-param {name}: a {kind} parameter, not a number")
-        changes[group][field_name] = value
-    if changes["bench_effects"] and plant != "bench":
+        changes[key] = value
+    if any(k.startswith("bench_effects.") for k in changes) and plant != "bench":
         raise ValueError(f"--plant-param bench_effects.*: the bench plant's effects apply "
                          f"with --plant bench only, not --plant {plant}")
     return changes
 
 
 def _config_from_args(args):
-    from dataclasses import replace
+    """The configuration of ``simulate``'s options, through the parameter codec."""
+    from .studies.codec import OPTIONS, config_from_flat
 
-    from .model.config import preset_config
-    from .model.params import BENCH_EFFECTS, BenchParameters, effects_for
-
-    changes = _plant_changes(args.plant_param or (), args.plant)
-    bench = BenchParameters().replace(**changes["plant"])
-    gains = _gain_changes(args)
-    effects0, sensors0 = effects_for(args.plant)
-    effects = effects0.replace(**changes["effects"]) if changes["effects"] else None
-    bench_effects = (BENCH_EFFECTS.replace(**changes["bench_effects"])
-                     if changes["bench_effects"] else None)
-    sensors = None
-    if changes["sensors"] or args.seed is not None:
-        sensors = sensors0.replace(**changes["sensors"])
-        if args.seed is not None:
-            sensors = replace(sensors, seed=args.seed)
-    return preset_config(
-        args.preset, gains=gains, law=args.law, scenario=args.scenario, plant=args.plant,
-        stop_time=args.stop_time, Ts=args.step, bench=bench, sensors=sensors,
-        effects=effects, bench_effects=bench_effects,
-        accel=args.accel, pressure_law=args.pressure_law, discretization=args.discretization,
-        equivalent_control=args.equivalent_control, differentiator=args.differentiator,
-        observer=args.observer, pressure_reference=args.pressure_reference,
-    )
+    flat = {"preset": args.preset, "scenario": args.scenario, "fidelity": args.plant,
+            "stop_time": args.stop_time, "Ts": args.step,
+            **{name: getattr(args, name) for name in OPTIONS},
+            **_plant_changes(args.plant_param or (), args.plant),
+            **{f"gains.{k}": v for k, v in _gain_changes(args).items()}}
+    if args.seed is not None:
+        flat["sensors.seed"] = args.seed
+    return config_from_flat(flat)[0]
 
 
 def _format_metrics(metrics):
@@ -310,10 +274,16 @@ def _check_output_path(option, value):
 
 
 def _gain_changes(args):
-    """``{gain name: value}`` of the --gain options."""
-    from .model.params import INTEGER_GAIN_RANGES
+    """``{gain name: value}`` of the --gain options (aliases resolved)."""
+    from .model.params import INTEGER_GAIN_RANGES, ControllerGains
+    from .studies.codec import FIELD_ALIASES
 
-    gains = {_GAIN_ALIASES.get(k, k): v for k, v in (args.gain or ())}
+    gains = {FIELD_ALIASES.get(("gains", k), k): v for k, v in (args.gain or ())}
+    known = {f.name for f in dataclasses.fields(ControllerGains)}
+    for name in gains:
+        if name not in known:
+            raise ValueError(f"--gain {name}: unknown parameter {name!r}; known: "
+                             f"{', '.join(_gain_names())}")
     for name in INTEGER_GAIN_RANGES:
         if name in gains and float(gains[name]).is_integer():
             gains[name] = int(gains[name])  # a non-integer is refused by the gains
@@ -346,7 +316,9 @@ def _cmd_simulate(args):
         except ValueError as exc:
             raise UsageError(f"--commission: {exc}") from None
         # an explicit --gain wins over the commissioned value
-        config = dataclasses.replace(config, gains=config.gains.replace(**_gain_changes(args)))
+        from .studies.codec import gains_with
+
+        config = dataclasses.replace(config, gains=gains_with(config.gains, _gain_changes(args)))
         print("commissioned gains: " + " ".join(
             f"--gain {n}={getattr(config.gains, n):.6g}" for n in COMMISSIONED_GAINS),
             file=sys.stderr)

@@ -1,62 +1,20 @@
-"""Sweep specifications: TOML parsing, validation, case expansion and case identity.
+"""Sweep specifications: TOML parsing and validation.
 
 A sweep spec is a TOML file with up to four tables (see :func:`load_spec` for the format).
-Every parameter is addressed by a *dotted name*; the cases are the full product of the
-``[grid]`` values times ``samples`` seeded Monte Carlo draws of the ``[random]``
-distributions, on top of the ``[fixed]`` values. Each case is identified by a hash of a
-canonical JSON of its inputs, stable across runs, processes and machines.
+Every parameter is addressed by a *dotted name*, as in :mod:`.codec` (whose docstring lists
+the names); the cases are the full product of the ``[grid]`` values times ``samples`` seeded
+Monte Carlo draws of the ``[random]`` distributions, on top of the ``[fixed]`` values
+(:mod:`.sweep_cases` expands them). Each case is identified by a hash of a canonical JSON of
+its inputs, stable across runs, processes and machines.
 
-Parameter names
----------------
-``preset`` (a name of :data:`~pneumo_fmu.model.config.PRESETS`, default ``paper``), ``law``,
-``pressure_law``, ``discretization``, ``equivalent_control``, ``differentiator``, ``accel``
-(the controller options: the preset's unless given), ``scenario``, ``fidelity`` (the plant
-fidelity, ``ideal``, ``realistic`` or ``bench``), ``coupling`` (``gauss-seidel`` or ``jacobi``),
-``stop_time`` [s], ``Ts`` [s], ``y0`` [m]
-    Run settings (:class:`~pneumo_fmu.model.config.SimulationConfig`); any other scalar
-    field of SimulationConfig is a run setting under its own name too.
-``commission`` (true or false, default false)
-    Commission the case's controller on its plant before the case runs: one run in the
-    reference engine, from whose measurements the plant's friction is identified into the
-    observer (:func:`pneumo_fmu.studies.commission.commission`).
-``plant.<name>`` (alias ``bench.<name>``)
-    The true plant's bench (:class:`~pneumo_fmu.model.params.BenchParameters`), e.g. ``plant.M``
-    [kg], ``plant.p_s`` [Pa, absolute], ``plant.leak`` [-].
-``nominal.<name>``
-    The bench the controller believes (default: the representative bench). Sweeping
-    ``plant.*`` with ``nominal.*`` left alone is a study of modelling errors.
-``effects.<name>``
-    Effects of the plant (:class:`~pneumo_fmu.model.params.RealisticEffects`): ``effects.F_c``
-    [N], ``effects.b_factor`` [-], ``effects.tau_spool`` [s], ...; they start from the
-    fidelity's values.
-``bench_effects.<name>``
-    Effects of the bench plant (:class:`~pneumo_fmu.model.params.BenchEffects`, docs/bench.md),
-    e.g. ``bench_effects.line_L`` [m], ``bench_effects.F_s`` [N]; they start from the
-    ``bench`` preset and apply to ``fidelity = "bench"`` only.
-``sensors.<name>``, ``sensors.noise_scale``
-    Sensing chain (:class:`~pneumo_fmu.model.params.SensorParameters`), starting from the
-    fidelity's values; ``sensors.noise_scale`` [-] multiplies ``sigma_y``, ``sigma_v`` and
-    ``sigma_p`` together.
-``gains.<name>`` (``gains.lambda`` is an alias of ``gains.lambda_``)
-    Controller gains (:class:`~pneumo_fmu.model.params.ControllerGains`).
-``trajectory.<name>``
-    Reference trajectory (:class:`~pneumo_fmu.model.reference.TrajectoryParameters`).
-``scale.<parameter>``
-    A multiplier [-] on the base value of a numeric parameter of the groups above: the value
-    the spec fixes, or else the fidelity's or the library's default. For instance
-    ``scale.plant.leak`` in [0, 3] is 0 to 3 times the bench's 2 % null leakage, and
-    ``scale.effects.b_factor`` in [0.5, 3] is 0.5 to 3 times the realistic plant's viscous
-    friction (2 x the nominal b).
+The names of :mod:`.codec` and :mod:`.sweep_cases` that sweeps use are importable from here
+too.
 """
 
 from __future__ import annotations
 
-import hashlib
-import itertools
-import json
 import math
-import zlib
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -66,19 +24,8 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-from ..model.config import DEFAULT_STOP_TIME, PRESETS, SimulationConfig, preset_config
-from ..model.control import ACCEL_ESTIMATORS, DIFFERENTIATORS, DISCRETIZATIONS, LAWS, PRESSURE_LAWS
-from ..model.params import (
-    BENCH_EFFECTS,
-    PLANT_FIDELITIES,
-    BenchEffects,
-    BenchParameters,
-    ControllerGains,
-    RealisticEffects,
-    SensorParameters,
-    effects_for,
-)
-from ..model.reference import SCENARIOS, TrajectoryParameters
+from .codec import COUPLINGS, RUN_DEFAULTS, RUN_KEYS, case_config, coerce, parameter_kind
+from .sweep_cases import SPEC_FORMAT, Case, Expansion, canonical_json, case_id, expand_cases
 
 __all__ = [
     "SPEC_FORMAT",
@@ -97,161 +44,13 @@ __all__ = [
     "parameter_kind",
 ]
 
-#: Version of the case-identity scheme (part of every case hash).
-SPEC_FORMAT = 1
 #: What to do with a case whose parameters are invalid (e.g. lambda_M <= lambda_m).
 INVALID_POLICIES = ("error", "skip", "row")
-#: Master algorithms (kept here so the spec does not import fmpy).
-COUPLINGS = ("gauss-seidel", "jacobi")
-
-_RUN_KEYS = {
-    "preset": ("str", tuple(PRESETS)),
-    "law": ("str", tuple(LAWS)),
-    "scenario": ("str", SCENARIOS),
-    "fidelity": ("str", PLANT_FIDELITIES),
-    "coupling": ("str", COUPLINGS),
-    "accel": ("str", ACCEL_ESTIMATORS),
-    "pressure_law": ("str", tuple(PRESSURE_LAWS)),
-    "discretization": ("str", tuple(DISCRETIZATIONS)),
-    "equivalent_control": ("bool", None),
-    "differentiator": ("str", tuple(DIFFERENTIATORS)),
-    "stop_time": ("float", None),
-    "Ts": ("float", None),
-    "y0": ("float", None),
-    "commission": ("bool", None),
-}
-#: Other scalar settings of SimulationConfig are run keys too (validated by it).
-_CONFIG_GROUPS = ("plant", "gains", "bench", "nominal", "effects", "sensors", "trajectory",
-                  "bench_effects")
-for _f in fields(SimulationConfig):
-    _kind = str(_f.type).split("|")[0].strip()
-    if _f.name not in _CONFIG_GROUPS and _f.name not in _RUN_KEYS and \
-            _kind in ("str", "float", "int", "bool"):
-        _RUN_KEYS[_f.name] = (_kind, None)
-_RUN_KEYS_OWN = ("preset", "law", "scenario", "fidelity", "coupling", "accel", "pressure_law",
-                 "discretization", "equivalent_control", "differentiator", "stop_time", "Ts",
-                 "y0", "commission")
-_RUN_DEFAULTS = {"law": "twisting", "scenario": "tracking", "fidelity": "realistic",
-                 "coupling": "gauss-seidel", "Ts": 1e-3}
-_GROUPS = {
-    "plant": BenchParameters,
-    "nominal": BenchParameters,
-    "effects": RealisticEffects,
-    "bench_effects": BenchEffects,
-    "sensors": SensorParameters,
-    "gains": ControllerGains,
-    "trajectory": TrajectoryParameters,
-}
-_GROUP_ALIASES = {"bench": "plant"}
-_FIELD_ALIASES = {("gains", "lambda"): "lambda_"}
-_EXCLUDED = {("trajectory", "scenario"): "use the run setting 'scenario'"}
-_VIRTUAL = {"sensors.noise_scale": "float"}
-_NOISE_FIELDS = ("sigma_y", "sigma_v", "sigma_p")
 _SWEEP_KEYS = ("name", "description", "samples", "seed", "invalid")
 _TABLES = ("sweep", "fixed", "grid", "random")
 _RANDOM_KINDS = ("uniform", "loguniform", "integers", "choice")
 _GRID_KINDS = ("values", "linspace", "geomspace")
 _MAX_CASES = 10_000_000
-
-_KEY_HELP = (
-    "preset, law, pressure_law, discretization, equivalent_control, differentiator, accel, "
-    "scenario, fidelity, coupling, stop_time, Ts, y0, plant.<name> (alias "
-    "bench.<name>), nominal.<name>, effects.<name>, bench_effects.<name>, sensors.<name>, "
-    "sensors.noise_scale, "
-    "gains.<name>, trajectory.<name>, scale.<numeric parameter>, or another scalar setting "
-    "of SimulationConfig"
-)
-
-
-def _field_kinds(cls):
-    return {f.name: str(f.type).split("|")[0].strip() for f in fields(cls)}
-
-
-def parameter_kind(key):
-    """Normalise a dotted parameter name and return it with its kind.
-
-    Parameters
-    ----------
-    key : str
-        Dotted name, e.g. ``"plant.M"``, ``"bench.leak"``, ``"scale.plant.leak"``.
-
-    Returns
-    -------
-    (str, str)
-        The canonical name (aliases resolved: ``bench.`` -> ``plant.``, ``gains.lambda`` ->
-        ``gains.lambda_``) and its kind, ``"float"``, ``"int"`` or ``"str"``.
-
-    Raises
-    ------
-    ValueError
-        If the name is not a sweep parameter; the message lists the valid names.
-
-    Examples
-    --------
-    >>> parameter_kind("bench.M")
-    ('plant.M', 'float')
-    >>> parameter_kind("scale.bench.leak")
-    ('scale.plant.leak', 'float')
-    """
-    if not isinstance(key, str) or not key:
-        raise ValueError(f"parameter name {key!r} is not a non-empty string")
-    if key.startswith("scale."):
-        inner, kind = parameter_kind(key[len("scale."):])
-        if inner in _RUN_KEYS or inner in _VIRTUAL or inner.startswith("scale.") or kind != "float":
-            raise ValueError(
-                f"{key!r}: scale. applies to a real-valued parameter of plant, nominal, "
-                f"effects, sensors, gains or trajectory"
-            )
-        return "scale." + inner, "float"
-    if key in _RUN_KEYS:
-        return key, _RUN_KEYS[key][0]
-    group, dot, name = key.partition(".")
-    group = _GROUP_ALIASES.get(group, group)
-    if not dot or group not in _GROUPS or not name:
-        raise ValueError(f"unknown parameter {key!r}; sweep parameters are {_KEY_HELP}")
-    canonical = f"{group}.{_FIELD_ALIASES.get((group, name), name)}"
-    if canonical in _VIRTUAL:
-        return canonical, _VIRTUAL[canonical]
-    name = canonical.partition(".")[2]
-    if (group, name) in _EXCLUDED:
-        raise ValueError(f"parameter {key!r} cannot be swept: {_EXCLUDED[(group, name)]}")
-    kinds = _field_kinds(_GROUPS[group])
-    if name not in kinds:
-        known = sorted(n for n in kinds if (group, n) not in _EXCLUDED)
-        if group == "sensors":
-            known.append("noise_scale")
-        raise ValueError(
-            f"unknown parameter {key!r}: {group} has no parameter {name!r}; "
-            f"known: {', '.join(known)}"
-        )
-    return canonical, kinds[name]
-
-
-def _coerce(where, key, kind, value):
-    """A TOML value as the parameter's kind, or a ValueError naming the key."""
-    if kind == "bool":
-        if not isinstance(value, bool):
-            raise ValueError(f"{where} {key!r}: expected true or false, got {value!r}")
-        return value
-    if kind == "str":
-        if not isinstance(value, str):
-            raise ValueError(f"{where} {key!r}: expected a string, got {value!r}")
-        choices = _RUN_KEYS.get(key, (None, None))[1]
-        if choices is not None and value not in choices:
-            raise ValueError(
-                f"{where} {key!r}: {value!r} is not one of {', '.join(choices)}"
-            )
-        return value
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{where} {key!r}: expected a number, got {value!r}")
-    if kind == "int":
-        if isinstance(value, float) and not value.is_integer():
-            raise ValueError(f"{where} {key!r}: expected an integer, got {value!r}")
-        return int(value)
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{where} {key!r}: {value!r} is not a finite number")
-    return value
 
 
 @dataclass(frozen=True)
@@ -299,7 +98,7 @@ def _parse_distribution(key, kind, spec):
     if not isinstance(args, list) or not args:
         raise ValueError(f"{where}: {dist} needs a non-empty list, got {args!r}")
     if dist == "choice":
-        values = tuple(_coerce(where, key, kind, v) for v in args)
+        values = tuple(coerce(where, key, kind, v) for v in args)
         if len(set(values)) != len(values):
             raise ValueError(f"{where}: choice lists a value twice: {list(args)!r}")
         return Distribution("choice", values)
@@ -307,7 +106,7 @@ def _parse_distribution(key, kind, spec):
         raise ValueError(f"{where}: a string parameter takes {{ choice = [...] }}, not {dist}")
     if len(args) != 2:
         raise ValueError(f"{where}: {dist} needs [low, high], got {args!r}")
-    lo, hi = (_coerce(where, key, "int" if dist == "integers" else "float", v) for v in args)
+    lo, hi = (coerce(where, key, "int" if dist == "integers" else "float", v) for v in args)
     if dist == "integers":
         if not lo <= hi:
             raise ValueError(f"{where}: integers needs low <= high, got [{lo}, {hi}]")
@@ -339,14 +138,14 @@ def _parse_grid_axis(key, kind, spec):
                     or not isinstance(args[2], int) or args[2] < 1):
                 raise ValueError(f"{where}: {how} needs [start, stop, n] with n >= 1 an "
                                  f"integer, got {args!r}")
-            a, b = (_coerce(where, key, "float", v) for v in args[:2])
+            a, b = (coerce(where, key, "float", v) for v in args[:2])
             if how == "geomspace" and (a <= 0 or b <= 0):
                 raise ValueError(f"{where}: geomspace needs start, stop > 0, got {args!r}")
             fn = np.linspace if how == "linspace" else np.geomspace
             spec = [float(x) for x in fn(a, b, args[2])]
     if not isinstance(spec, list) or not spec:
         raise ValueError(f"{where}: expected a non-empty list of values, got {spec!r}")
-    values = [_coerce(where, key, kind, v) for v in spec]
+    values = [coerce(where, key, kind, v) for v in spec]
     if len(set(values)) != len(values):
         raise ValueError(f"{where}: a value is listed twice in {values!r}")
     return tuple(values)
@@ -411,10 +210,10 @@ class SweepSpec:
 
     def input_keys(self):
         """``[(name, kind)]`` of every input column of a case, run settings first."""
-        keys = dict.fromkeys((*_RUN_DEFAULTS, "stop_time"))
+        keys = dict.fromkeys((*RUN_DEFAULTS, "stop_time"))
         keys.update(dict.fromkeys((*self.fixed, *self.grid, *self.random)))
-        run_first = [k for k in _RUN_KEYS if k in keys]
-        rest = [k for k in keys if k not in _RUN_KEYS]
+        run_first = [k for k in RUN_KEYS if k in keys]
+        rest = [k for k in keys if k not in RUN_KEYS]
         return [(k, parameter_kind(k)[1]) for k in (*run_first, *rest)]
 
     @property
@@ -510,7 +309,7 @@ def parse_spec(data, name="sweep", source=""):
                                  f"[{table}]); give each parameter once")
             seen[key] = table
             if table == "fixed":
-                target[key] = _coerce("[fixed]", key, kind, value)
+                target[key] = coerce("[fixed]", key, kind, value)
             elif table == "grid":
                 target[key] = _parse_grid_axis(key, kind, value)
             else:
@@ -587,226 +386,3 @@ def load_spec(path):
         return parse_spec(data, name=path.stem, source=str(path))
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}") from None
-
-
-def canonical_json(obj):
-    """Canonical JSON text: sorted keys, no spaces, shortest round-trip floats, no NaN."""
-    return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True,
-                      allow_nan=False)
-
-
-def case_id(inputs):
-    """Identity of a case: the first 16 hex digits of the SHA-256 of its canonical JSON.
-
-    Parameters
-    ----------
-    inputs : dict
-        ``{canonical parameter name: value}`` of the case (run settings included).
-
-    Examples
-    --------
-    >>> case_id({"law": "twisting", "plant.M": 17.0})
-    '10f3f593e961c11a'
-    """
-    payload = canonical_json({"format": SPEC_FORMAT, "inputs": inputs})
-    return hashlib.sha256(payload.encode("ascii")).hexdigest()[:16]
-
-
-@dataclass(frozen=True)
-class Case:
-    """One case of a sweep.
-
-    Parameters
-    ----------
-    case_id : str
-        :func:`case_id` of ``inputs``.
-    index : int
-        Position in the expansion of its spec (informational).
-    inputs : dict
-        ``{canonical parameter name: value}``: run settings and parameters.
-    """
-
-    case_id: str
-    index: int
-    inputs: dict
-
-    @classmethod
-    def from_inputs(cls, inputs, index=0):
-        """Make a case from ``{name: value}``, names normalised and values coerced.
-
-        Raises
-        ------
-        ValueError
-            If a name is unknown or a value has the wrong type.
-        """
-        clean = {}
-        for raw, value in inputs.items():
-            key, kind = parameter_kind(raw)
-            clean[key] = _coerce("case", key, kind, value)
-        preset = PRESETS.get(clean.get("preset", "paper"), PRESETS["paper"])
-        for key, value in _RUN_DEFAULTS.items():
-            clean.setdefault(key, preset.options.get(key, value))
-        if "stop_time" not in clean and clean["scenario"] in DEFAULT_STOP_TIME:
-            clean["stop_time"] = float(DEFAULT_STOP_TIME[clean["scenario"]])
-        return cls(case_id(clean), index, clean)
-
-
-def case_config(inputs):
-    """The :class:`SimulationConfig` and the coupling of a case.
-
-    Parameters
-    ----------
-    inputs : dict
-        ``{canonical parameter name: value}`` (see the module docstring). A run key it leaves
-        out (``law``, ``scenario``, ``fidelity``, ``coupling``, ``Ts``) takes its preset's
-        value, then the default, as in :meth:`Case.from_inputs`.
-
-    Returns
-    -------
-    (SimulationConfig, str)
-
-    Raises
-    ------
-    ValueError
-        If a parameter is out of its range or parameters contradict each other; the message
-        comes from the parameter classes and names the parameter and its allowed range.
-    """
-    run = {}
-    changes = {g: {} for g in _GROUPS}
-    scales, noise_scale = {}, None
-    for raw, value in inputs.items():
-        key, _ = parameter_kind(raw)
-        if key in _RUN_KEYS:
-            run[key] = value
-        elif key == "sensors.noise_scale":
-            noise_scale = value
-        elif key.startswith("scale."):
-            group, _, name = key[len("scale."):].partition(".")
-            scales[(group, name)] = value
-        else:
-            group, _, name = key.partition(".")
-            changes[group][name] = value
-    preset = run.get("preset", "paper")
-    if preset not in PRESETS:
-        raise ValueError(f"preset {preset!r} is not one of {', '.join(PRESETS)}")
-    for key, value in _RUN_DEFAULTS.items():  # what a case leaves out: its preset's, as a Case
-        run.setdefault(key, PRESETS[preset].options.get(key, value))
-    effects0, sensors0 = effects_for(run["fidelity"])
-    bases = {
-        "plant": BenchParameters(), "nominal": BenchParameters(), "effects": effects0,
-        "bench_effects": BENCH_EFFECTS, "sensors": sensors0,
-        "gains": PRESETS[preset].controller_gains(),
-        "trajectory": TrajectoryParameters(scenario=run.get("scenario", "tracking")),
-    }
-    for (group, name), factor in scales.items():
-        base = changes[group].get(name, getattr(bases[group], name))
-        changes[group][name] = factor * base
-    if noise_scale is not None:
-        for name in _NOISE_FIELDS:
-            base = changes["sensors"].get(name, getattr(bases["sensors"], name))
-            changes["sensors"][name] = noise_scale * base
-    objs = {g: (bases[g].replace(**changes[g]) if changes[g] else bases[g]) for g in _GROUPS}
-    # the preset's controller options, then the case's explicit ones
-    config = preset_config(
-        preset, law=run["law"], scenario=run.get("scenario", "tracking"),
-        plant=run["fidelity"], stop_time=run.get("stop_time"), Ts=run["Ts"],
-        gains=objs["gains"], bench=objs["plant"], nominal=objs["nominal"],
-        effects=objs["effects"], sensors=objs["sensors"],
-        bench_effects=objs["bench_effects"] if changes["bench_effects"] else None,
-        trajectory=objs["trajectory"] if changes["trajectory"] else None,
-        y0=run.get("y0"),
-        **{k: run.get(k) for k in ("accel", "pressure_law", "discretization",
-                                   "equivalent_control", "differentiator")},
-        **{k: v for k, v in run.items() if k not in _RUN_KEYS_OWN and k in _RUN_KEYS},
-    )
-    return config, run["coupling"]
-
-
-def _explain_invalid(case, swept, error):
-    """One line naming the key (or keys together) that make a case invalid."""
-    run = {k: v for k, v in case.inputs.items() if k in _RUN_KEYS}
-    for key in [k for k in case.inputs if k not in _RUN_KEYS]:
-        try:
-            case_config({**run, key: case.inputs[key]})
-        except ValueError:
-            return f"key {key!r} = {case.inputs[key]!r}: {error}"
-    together = ", ".join(f"{k} = {case.inputs[k]!r}" for k in swept if k in case.inputs)
-    return f"keys {together} together: {error}" if together else str(error)
-
-
-@dataclass
-class Expansion:
-    """The cases of a spec.
-
-    Parameters
-    ----------
-    cases : list of Case
-        Cases to run, in expansion order, unique by ``case_id``.
-    skipped : list of (Case, str)
-        Invalid cases dropped by ``invalid = "skip"``, with the reason.
-    duplicates : int
-        Cases dropped because an earlier case had the same inputs.
-    """
-
-    cases: list
-    skipped: list
-    duplicates: int = 0
-
-
-def expand_cases(spec):
-    """Expand a spec into its cases and check each one's parameters.
-
-    Order: for each Monte Carlo draw (outer), every grid point (inner, product of the grid
-    axes in spec order). Invalid cases follow ``spec.invalid``.
-
-    Parameters
-    ----------
-    spec : SweepSpec
-
-    Returns
-    -------
-    Expansion
-
-    Raises
-    ------
-    ValueError
-        With ``invalid = "error"``, for the first invalid case: the message names the key
-        (or the keys together) and the allowed range, and counts the invalid cases.
-    """
-    n = spec.samples if spec.random else 1
-    draws = {}
-    for key, dist in spec.random.items():
-        seq = np.random.SeedSequence(spec.seed, spawn_key=(zlib.crc32(key.encode("utf-8")),))
-        draws[key] = dist.sample(np.random.default_rng(seq), n)
-    grid_keys = list(spec.grid)
-    points = list(itertools.product(*(spec.grid[k] for k in grid_keys)))
-    cases, skipped, invalid, seen, dup = [], [], [], set(), 0
-    for i in range(n):
-        sample = {k: draws[k][i] for k in spec.random}
-        for point in points:
-            inputs = {**spec.fixed, **dict(zip(grid_keys, point, strict=True)), **sample}
-            case = Case.from_inputs(inputs, index=len(cases) + len(skipped) + len(invalid))
-            if case.case_id in seen:
-                dup += 1
-                continue
-            seen.add(case.case_id)
-            try:
-                case_config(case.inputs)
-            except ValueError as exc:
-                why = _explain_invalid(case, spec.swept, exc)
-                if spec.invalid == "skip":
-                    skipped.append((case, why))
-                    continue
-                if spec.invalid == "error":
-                    invalid.append((case, why))
-                    continue
-            cases.append(case)
-    if invalid:
-        total = len(cases) + len(invalid)
-        where = f"{spec.source}: " if spec.source else ""
-        raise ValueError(
-            f"{where}{len(invalid)} of {total} cases are invalid, first: {invalid[0][1]} "
-            f"(set invalid = \"skip\" or \"row\" in [sweep] to skip them or record them as "
-            f"failed rows)"
-        )
-    return Expansion(cases, skipped, dup)

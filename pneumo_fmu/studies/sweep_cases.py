@@ -1,0 +1,176 @@
+"""The cases of a sweep: their identity, their expansion from a spec and their checks.
+
+A case is ``{canonical parameter name: value}`` (the names of :mod:`.codec`); its identity
+is a hash of a canonical JSON of its inputs, stable across runs, processes and machines.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import zlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.config import DEFAULT_STOP_TIME, PRESETS
+from .codec import RUN_DEFAULTS, RUN_KEYS, case_config, coerce, parameter_kind
+
+__all__ = ["SPEC_FORMAT", "Case", "Expansion", "canonical_json", "case_id", "expand_cases"]
+
+#: Version of the case-identity scheme (part of every case hash).
+SPEC_FORMAT = 1
+
+
+def canonical_json(obj):
+    """Canonical JSON text: sorted keys, no spaces, shortest round-trip floats, no NaN."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True,
+                      allow_nan=False)
+
+
+def case_id(inputs):
+    """Identity of a case: the first 16 hex digits of the SHA-256 of its canonical JSON.
+
+    Parameters
+    ----------
+    inputs : dict
+        ``{canonical parameter name: value}`` of the case (run settings included).
+
+    Examples
+    --------
+    >>> case_id({"law": "twisting", "plant.M": 17.0})
+    '10f3f593e961c11a'
+    """
+    payload = canonical_json({"format": SPEC_FORMAT, "inputs": inputs})
+    return hashlib.sha256(payload.encode("ascii")).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class Case:
+    """One case of a sweep.
+
+    Parameters
+    ----------
+    case_id : str
+        :func:`case_id` of ``inputs``.
+    index : int
+        Position in the expansion of its spec (informational).
+    inputs : dict
+        ``{canonical parameter name: value}``: run settings and parameters.
+    """
+
+    case_id: str
+    index: int
+    inputs: dict
+
+    @classmethod
+    def from_inputs(cls, inputs, index=0):
+        """Make a case from ``{name: value}``, names normalised and values coerced.
+
+        Raises
+        ------
+        ValueError
+            If a name is unknown or a value has the wrong type.
+        """
+        clean = {}
+        for raw, value in inputs.items():
+            key, kind = parameter_kind(raw)
+            clean[key] = coerce("case", key, kind, value)
+        preset = PRESETS.get(clean.get("preset", "paper"), PRESETS["paper"])
+        for key, value in RUN_DEFAULTS.items():
+            clean.setdefault(key, preset.options.get(key, value))
+        if "stop_time" not in clean and clean["scenario"] in DEFAULT_STOP_TIME:
+            clean["stop_time"] = float(DEFAULT_STOP_TIME[clean["scenario"]])
+        return cls(case_id(clean), index, clean)
+
+
+
+def _explain_invalid(case, swept, error):
+    """One line naming the key (or keys together) that make a case invalid."""
+    run = {k: v for k, v in case.inputs.items() if k in RUN_KEYS}
+    for key in [k for k in case.inputs if k not in RUN_KEYS]:
+        try:
+            case_config({**run, key: case.inputs[key]})
+        except ValueError:
+            return f"key {key!r} = {case.inputs[key]!r}: {error}"
+    together = ", ".join(f"{k} = {case.inputs[k]!r}" for k in swept if k in case.inputs)
+    return f"keys {together} together: {error}" if together else str(error)
+
+
+@dataclass
+class Expansion:
+    """The cases of a spec.
+
+    Parameters
+    ----------
+    cases : list of Case
+        Cases to run, in expansion order, unique by ``case_id``.
+    skipped : list of (Case, str)
+        Invalid cases dropped by ``invalid = "skip"``, with the reason.
+    duplicates : int
+        Cases dropped because an earlier case had the same inputs.
+    """
+
+    cases: list
+    skipped: list
+    duplicates: int = 0
+
+
+def expand_cases(spec):
+    """Expand a spec into its cases and check each one's parameters.
+
+    Order: for each Monte Carlo draw (outer), every grid point (inner, product of the grid
+    axes in spec order). Invalid cases follow ``spec.invalid``.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+
+    Returns
+    -------
+    Expansion
+
+    Raises
+    ------
+    ValueError
+        With ``invalid = "error"``, for the first invalid case: the message names the key
+        (or the keys together) and the allowed range, and counts the invalid cases.
+    """
+    n = spec.samples if spec.random else 1
+    draws = {}
+    for key, dist in spec.random.items():
+        seq = np.random.SeedSequence(spec.seed, spawn_key=(zlib.crc32(key.encode("utf-8")),))
+        draws[key] = dist.sample(np.random.default_rng(seq), n)
+    grid_keys = list(spec.grid)
+    points = list(itertools.product(*(spec.grid[k] for k in grid_keys)))
+    cases, skipped, invalid, seen, dup = [], [], [], set(), 0
+    for i in range(n):
+        sample = {k: draws[k][i] for k in spec.random}
+        for point in points:
+            inputs = {**spec.fixed, **dict(zip(grid_keys, point, strict=True)), **sample}
+            case = Case.from_inputs(inputs, index=len(cases) + len(skipped) + len(invalid))
+            if case.case_id in seen:
+                dup += 1
+                continue
+            seen.add(case.case_id)
+            try:
+                case_config(case.inputs)
+            except ValueError as exc:
+                why = _explain_invalid(case, spec.swept, exc)
+                if spec.invalid == "skip":
+                    skipped.append((case, why))
+                    continue
+                if spec.invalid == "error":
+                    invalid.append((case, why))
+                    continue
+            cases.append(case)
+    if invalid:
+        total = len(cases) + len(invalid)
+        where = f"{spec.source}: " if spec.source else ""
+        raise ValueError(
+            f"{where}{len(invalid)} of {total} cases are invalid, first: {invalid[0][1]} "
+            f"(set invalid = \"skip\" or \"row\" in [sweep] to skip them or record them as "
+            f"failed rows)"
+        )
+    return Expansion(cases, skipped, dup)
