@@ -1,6 +1,7 @@
 """``pneumo-fmu compare``: the table, its files and figures, the command's registration."""
 
 import csv
+from pathlib import Path
 
 import pytest
 
@@ -8,10 +9,13 @@ from pneumo_fmu.cli import UsageError, _Parser
 from pneumo_fmu.model.metrics import rms_position_error
 from pneumo_fmu.studies.compare import (
     COLUMNS,
+    COMMITTED_TABLES,
     CONFIGURATIONS,
+    DEFAULT_OUT,
     add_compare_command,
     amplitude_spectrum,
     compare,
+    default_scenarios,
     format_table,
     markdown_table,
 )
@@ -78,3 +82,23 @@ def test_compare_on_the_bench_plant_runs_every_scenario_but_the_load_step(tmp_pa
     with open(tmp_path / "compare.csv") as fh:
         table = list(csv.DictReader(fh))
     assert {r["scenario"] for r in table} == {"tracking", "convergence"}
+
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+
+
+@pytest.mark.parametrize("folder", sorted(COMMITTED_TABLES))
+def test_the_committed_table_is_what_its_command_prints(folder):
+    """The whole committed compare.md equals the table its command writes (figures aside)."""
+    command = COMMITTED_TABLES[folder]
+    args = _parser().parse_args(command.split()[1:])
+    assert args.out == f"docs/{folder}"
+    rows = compare(scenarios=tuple(args.scenario or ()) or default_scenarios(args.plant),
+                   plant=args.plant, stop_time=args.stop_time, plot=False)
+    assert markdown_table(rows) == (DOCS / folder / "compare.md").read_text(), (
+        f"docs/{folder}/compare.md differs from what `{command}` writes: run it and commit")
+
+
+def test_compare_writes_into_results_by_default():
+    args = _parser().parse_args(["compare"])
+    assert args.out == DEFAULT_OUT and DEFAULT_OUT.startswith("results/")

@@ -33,6 +33,27 @@ def test_generated_page_is_fresh(page):
         "`python -m pneumo_fmu.docgen` and commit the result")
 
 
+def test_readme_results_table_is_fresh():
+    from pneumo_fmu.docgen import readme_with_results
+
+    text = (ROOT / "README.md").read_text()
+    assert readme_with_results(text) == text, (
+        "README.md's results table differs from what `pneumo-fmu simulate --law LAW --json` "
+        "and `--preset NAME --json` print: regenerate it with `python -m pneumo_fmu.docgen`")
+
+
+def test_readme_results_table_is_replaced_in_place():
+    from pneumo_fmu.docgen import readme_with_results
+
+    text = (ROOT / "README.md").read_text()
+    header = text.split("\n## Results\n", 1)[1].split("\n| configuration |", 1)[0]
+    changed = readme_with_results(text, table="| configuration | x |\n")
+    assert changed.count("## Results") == 1 and header in changed
+    assert "| paper: twisting |" not in changed and len(changed) < len(text)
+    with pytest.raises(ValueError, match="no results table"):
+        readme_with_results("# a page\n")
+
+
 def test_nothing_refers_to_a_file_outside_the_repository():
     # spelled in pieces, so that this file does not match itself (nor a plain git grep)
     notes = "DES" + "IGN"
