@@ -72,7 +72,7 @@ def main(argv=None):
     parser.add_argument("--stop-time", type=float, default=None, metavar="S",
                         help="override the spec's stop time [s]")
     parser.add_argument("--workers", default="1,2", help="worker counts (default: 1,2)")
-    parser.add_argument("--json", default=str(ROOT / "benchmarks" / "sweep_speedup.json"),
+    parser.add_argument("--json", default=str(ROOT / "results" / "sweep_speedup.json"),
                         metavar="PATH", help="where to write the figures")
     parser.add_argument("--keep", default=None, metavar="DIR",
                         help="keep the results of each run in DIR/workers-N")
@@ -126,6 +126,7 @@ def main(argv=None):
         "load_average_after": load_after, "runs": runs, "identical_rows": identical,
         "robustness": groups,
     }
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(result, indent=2, default=str) + "\n")
     print(f"  written to {args.json}")
     return 0 if identical else 1

@@ -33,6 +33,7 @@ import numpy as np
 
 from ..model.control import lugre_step
 from ..model.params import LUGRE_PRESET, check_range
+from .codec import gains_with
 
 __all__ = ["COMMISSIONED_GAINS", "RETUNED", "identify_lugre", "line_delay", "commission",
            "commissioned"]
@@ -173,7 +174,7 @@ def commission(config):
     delay = line_delay(config)
     if delay:
         gains["obs_delay"] = delay
-    return config.gains.replace(allocate=1.0, **gains, **RETUNED)
+    return gains_with(config.gains, {"allocate": 1.0, **gains, **RETUNED})
 
 
 def commissioned(config):

@@ -11,8 +11,8 @@ family of controllers, whatever the valve activity (the TV bounds are ignored he
 Each draw's presliding mode is the rod's mass on the LuGre bristles:
 f_n = sqrt(sigma0 / M) / (2 pi), zeta = (sigma1 + sigma2) / (2 sqrt(sigma0 M)).
 
-    python benchmarks/sweep_floor.py              # 30 configurations, about 6 min on 2 cores
-    python benchmarks/sweep_floor.py --quick      # the preset alone
+    python experiments/sweep_floor.py              # 30 configurations, about 6 min on 2 cores
+    python experiments/sweep_floor.py --quick      # the preset alone
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ import numpy as np
 
 from pneumo_fmu.engines.monolithic import simulate_reference
 from pneumo_fmu.model.params import BENCH_EFFECT_GROUPS, BENCH_EFFECTS, BenchParameters
+from pneumo_fmu.studies.codec import gains_with
 from pneumo_fmu.studies.sweep_spec import case_config, expand_cases, load_spec
 
 SPEC = Path(__file__).resolve().parent.parent / "examples" / "bench-uncertainty-continuous.toml"
@@ -96,7 +97,7 @@ def _max_error(args):
     inputs, changes, gains = args
     config, _ = case_config({**inputs, **changes})
     if gains:
-        config = dataclasses.replace(config, gains=config.gains.replace(**gains))
+        config = dataclasses.replace(config, gains=gains_with(config.gains, gains))
     error = simulate_reference(config).metrics["max_pos_error_mm"]
     return error if math.isfinite(error) else math.inf
 

@@ -8,8 +8,8 @@ the preset ``continuous`` on the realistic plant (reference engine, 8 s tracking
 the air it draws, the saving against the paper's profile and the position error it costs:
 the cheapest closed-loop test of how much air any pressure reference can save.
 
-    python benchmarks/air_floor_prototype.py
-    python benchmarks/air_floor_prototype.py --p-lo 1.1 1.08 1.05 --smooth 0.1 0.2
+    python experiments/air_floor_prototype.py
+    python experiments/air_floor_prototype.py --p-lo 1.1 1.08 1.05 --smooth 0.1 0.2
 """
 
 from __future__ import annotations

@@ -31,7 +31,7 @@ activity.
 generator per draw, seeded with its noise seed): how well an identification would have to
 know them.
 
-    python benchmarks/friction_oracle.py      # 20 configurations, about 8 min on 2 cores
+    python experiments/friction_oracle.py      # 20 configurations, about 8 min on 2 cores
 """
 
 from __future__ import annotations
@@ -51,6 +51,7 @@ from pneumo_fmu.model.benchplant import bench_force
 from pneumo_fmu.model.config import RESULT_FIELDS, RunResult, result_dtype
 from pneumo_fmu.model.params import BENCH_EFFECT_GROUPS, BENCH_EFFECTS
 from pneumo_fmu.model.reference import reference
+from pneumo_fmu.studies.codec import gains_with
 from pneumo_fmu.studies.commission import line_delay
 from pneumo_fmu.studies.sweep_spec import case_config
 
@@ -131,7 +132,7 @@ def simulate(inputs, friction=None, exact_delay=False, allocate=False, perturb=0
         params = _lugre_params(friction, config.plant_bench_effects(), perturb,
                                int(inputs.get("sensors.seed", 0)))
         changes.update({f"lugre_{n}": getattr(params, n) for n in LUGRE})
-    config = dataclasses.replace(config, gains=config.gains.replace(**changes))
+    config = dataclasses.replace(config, gains=gains_with(config.gains, changes))
     plant = config.make_plant()
     ctrl = config.make_controller()
     tp = config.trajectory_params()

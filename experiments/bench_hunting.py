@@ -1,7 +1,7 @@
 """Stiction hunting of the continuous law on the bench plant, and the friction feedforward that
 stops it.
 
-    python benchmarks/bench_hunting.py [OUT.png]
+    python experiments/bench_hunting.py [OUT.png]
 
 Runs the 8 s tracking scenario on the bench plant (reference engine) with the paper's
 twisting, ``continuous`` with the observer's friction on the estimated velocity

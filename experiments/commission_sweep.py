@@ -6,8 +6,8 @@ Each draw of ``examples/bench-uncertainty-continuous.toml`` is commissioned
 identified from it) and run again with the commissioned gains. ``--gain NAME=V`` changes
 those gains after commissioning (the retuning table of docs/bench.md).
 
-    python benchmarks/commission_sweep.py                                  # about 2.5 min
-    python benchmarks/commission_sweep.py --gain obs_omega=80 --gain L_y=70
+    python experiments/commission_sweep.py                                  # about 2.5 min
+    python experiments/commission_sweep.py --gain obs_omega=80 --gain L_y=70
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ import numpy as np
 from sweep_floor import BOUND_MM, _cases
 
 from pneumo_fmu.engines.monolithic import simulate_reference
+from pneumo_fmu.studies.codec import gains_with
 from pneumo_fmu.studies.commission import commission
 from pneumo_fmu.studies.sweep_spec import case_config
 
@@ -29,7 +30,7 @@ IDENTIFIED = ("F_C", "F_s", "v_s", "sigma0")
 def _run(args):
     inputs, changes = args
     config, _ = case_config(inputs)
-    gains = commission(config).replace(**changes)
+    gains = gains_with(commission(config), changes)
     metrics = simulate_reference(dataclasses.replace(config, gains=gains)).metrics
     truth = config.plant_bench_effects()
     ratios = [getattr(gains, f"lugre_{n}") / getattr(truth, n) for n in IDENTIFIED]

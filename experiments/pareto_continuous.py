@@ -1,7 +1,7 @@
 """Pareto front of the continuous configurations tried: TV u_N against max position error and
 TV u_P against max pressure error, realistic plant, 8 s tracking run, reference engine.
 
-    python benchmarks/pareto_continuous.py [OUT.png]
+    python experiments/pareto_continuous.py [OUT.png]
 
 Prints one line per configuration and the non-dominated points, and draws the two fronts
 (default docs/figures/pareto_continuous.png).

@@ -1,0 +1,24 @@
+"""The controller's LuGre state settles on the plant's friction."""
+
+import math
+
+import pytest
+
+from pneumo_fmu.model import control
+from pneumo_fmu.model.benchplant import BenchConstants, bench_force
+from pneumo_fmu.model.params import BENCH_EFFECTS, BenchParameters, RealisticEffects
+
+
+@pytest.mark.parametrize("v", [-0.2, -0.01, 0.003, 0.05])
+def test_the_lugre_state_settles_on_the_plants_friction_with_stiff_bristles(v):
+    params = BENCH_EFFECTS.replace(sigma0=1e6)
+    const = BenchConstants(BenchParameters(), RealisticEffects(), params)
+    z = 0.0
+    for _ in range(2000):  # 2 s at 1 ms: explicit Euler diverges here (h sigma0 |v| / g > 2)
+        z, force = control.lugre_step(z, v, 1e-3, params.F_C, params.F_s, params.v_s,
+                                      params.sigma0, params.sigma1, params.sigma2)
+    f_plant, dz = bench_force(v, z, const)
+    assert abs(dz) < 1e-12
+    assert force == pytest.approx(f_plant, rel=1e-9)
+    g = params.F_C + (params.F_s - params.F_C) * math.exp(-((v / params.v_s) ** 2))
+    assert force == pytest.approx(math.copysign(g, v) + params.sigma2 * v, rel=1e-9)
