@@ -202,7 +202,7 @@ def main(argv=None):
                 ("with lines of 7 mm bore", {"bench_effects.line_d": 0.007}, told)):
             e = np.array(pool.map(_run, [({**c, **change}, configuration) for c in failing]))
             print(f"  {label:25s} {int(np.sum(e[:, 0] <= BOUND_MM)):3d} of {len(failing)}")
-        # the rows on the realistic plant and the bench preset, for the nominal rows
+        # the rows on the realistic plant and the bench preset, for the nominal rows
         print("the nominal rows on the realistic plant (the preset's delay: no lines, no board "
               "delay) and the bench preset (exact delay):")
         fixed = {"scenario": "tracking", "stop_time": 8.0, "preset": "continuous"}

@@ -76,7 +76,7 @@ def main(argv=None):
         star = pts[[label for label, _ in rows].index("continuous (the preset)")]
         ax.plot(*star, "*", color="C2", ms=14, label="preset continuous")
         ax.axvline(bound[0], color="C0", lw=0.8, ls="--")
-        ax.axhline(bound[1], color="C0", lw=0.8, ls="--", label="bound of the issue")
+        ax.axhline(bound[1], color="C0", lw=0.8, ls="--", label="target bound")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel(xl)
