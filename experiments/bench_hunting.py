@@ -36,13 +36,15 @@ def peak_to_peak(data, dwells):
 
 def main(argv=None):
     from pneumo_fmu.engines.monolithic import simulate_reference
-    from pneumo_fmu.model.config import preset_config
+    from pneumo_fmu.studies.codec import config_from_flat
 
     argv = sys.argv[1:] if argv is None else argv
     out = argv[0] if argv else "docs/figures/bench_hunting.png"
     results = []
     for label, preset, gains in RUNS:
-        r = simulate_reference(preset_config(preset, plant="bench", gains=gains))
+        flat = {"preset": preset, "fidelity": "bench",
+                **{f"gains.{k}": v for k, v in (gains or {}).items()}}
+        r = simulate_reference(config_from_flat(flat)[0])
         m = r.metrics
         dwells = r.config.trajectory_params().dwell_intervals(r.config.duration)
         print(f"{label:42s} max e_y {m['max_pos_error_mm']:.3f} mm  steady "

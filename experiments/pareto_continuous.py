@@ -46,13 +46,14 @@ def pareto(points):
 
 def main(argv=None):
     from pneumo_fmu.engines.monolithic import simulate_reference
-    from pneumo_fmu.model.config import preset_config
+    from pneumo_fmu.studies.codec import config_from_flat
 
     argv = sys.argv[1:] if argv is None else argv
     out = argv[0] if argv else "docs/figures/pareto_continuous.png"
     rows = []
     for label, preset, options, gains in configurations():
-        m = simulate_reference(preset_config(preset, gains=gains, **options)).metrics
+        flat = {"preset": preset, **options, **{f"gains.{k}": v for k, v in gains.items()}}
+        m = simulate_reference(config_from_flat(flat)[0]).metrics
         rows.append((label, m))
         print(f"{label:58s} e_y {m['max_pos_error_mm']:.3f} mm  e_p "
               f"{m['max_pressure_error_bar']:.4f} bar  TV u_P {m['tv_uP_V_per_s']:7.1f}  "
