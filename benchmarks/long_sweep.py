@@ -13,67 +13,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import tempfile
-import time
 from pathlib import Path
 
-
-def _worker_resources():
-    """(RSS [MiB], mappings) of the calling process (run on the worker)."""
-    with open("/proc/self/maps") as maps:
-        n_maps = sum(1 for _ in maps)
-    with open("/proc/self/status") as status:
-        rss = next(int(line.split()[1]) / 1024 for line in status if line.startswith("VmRSS:"))
-    return rss, n_maps
-
-
-def _spec(n_cases, stop_time, name):
-    from pneumo_fmu.studies.sweep_spec import parse_spec
-
-    return parse_spec({
-        "sweep": {"name": name, "samples": n_cases, "seed": 7},
-        "fixed": {"stop_time": stop_time},
-        "random": {"gains.lambda": {"uniform": [15.0, 25.0]}},
-    }, name=name)
-
-
-def long_sweep(n_cases, stop_time=0.002, warmup=50, fmu_dir=None, out=None):
-    """Run the sweep in one worker; returns the figures as a dict."""
-    from distributed import Client
-
-    from pneumo_fmu.fmi.build import build_all
-    from pneumo_fmu.studies.sweep import local_cluster, run_sweep
-
-    with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-        fmu_dir = Path(fmu_dir) if fmu_dir else tmp / "fmus"
-        build_all(fmu_dir, only_if_needed=True)
-        cluster = local_cluster(1)
-        try:
-            client = Client(cluster)
-            try:
-                client.wait_for_workers(1)
-                first = run_sweep(_spec(warmup, stop_time, "warm-up"), tmp / "warm-up",
-                                  client=client, fmu_dir=fmu_dir, progress=False)
-                (before,) = client.run(_worker_resources).values()
-                start = time.perf_counter()
-                summary = run_sweep(_spec(n_cases, stop_time, "long"), out or tmp / "long",
-                                    client=client, fmu_dir=fmu_dir, progress=False)
-                wall = time.perf_counter() - start
-                (after,) = client.run(_worker_resources).values()
-            finally:
-                client.close()
-        finally:
-            cluster.close()
-    return {
-        "cases": summary.ran, "ok": summary.ok, "failed": summary.failed,
-        "infrastructure": summary.infrastructure, "warm_up_ok": first.ok,
-        "wall_s": wall, "per_case_ms": wall / max(summary.ran, 1) * 1e3,
-        "rss_before_MiB": before[0], "rss_after_MiB": after[0],
-        "maps_before": before[1], "maps_after": after[1],
-        "rss_per_case_KiB": (after[0] - before[0]) * 1024 / max(summary.ran, 1),
-        "maps_per_case": (after[1] - before[1]) / max(summary.ran, 1),
-    }
+from pneumo_fmu.studies.sweep_resources import long_sweep
 
 
 def main(argv=None):

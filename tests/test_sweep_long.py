@@ -1,25 +1,15 @@
 """A long sweep in one Dask worker keeps its memory and mappings flat (the 5,000-case figure
 is ``python benchmarks/long_sweep.py``)."""
 
-import importlib.util
-from pathlib import Path
-
 import pytest
 
 pytest.importorskip("distributed")
 
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "long_sweep.py"
-
-
-def _long_sweep():
-    spec = importlib.util.spec_from_file_location("long_sweep", BENCH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.long_sweep
+from pneumo_fmu.studies.sweep_resources import long_sweep  # noqa: E402
 
 
 def test_a_long_sweep_in_one_worker_has_flat_resources_and_no_failure(fmu_dir, tmp_path):
-    r = _long_sweep()(400, fmu_dir=fmu_dir, out=tmp_path / "long")
+    r = long_sweep(400, fmu_dir=fmu_dir, out=tmp_path / "long")
     assert (r["cases"], r["ok"], r["failed"], r["infrastructure"]) == (400, 400, 0, 0)
     # before the FMUs were loaded once per process: +18 mappings and +0.85 MiB per case,
     # i.e. +7,200 mappings and +340 MiB here; an allocator arena of another thread may
