@@ -1,7 +1,7 @@
 """Pareto front of the continuous configurations tried: TV u_N against max position error and
 TV u_P against max pressure error, realistic plant, 8 s tracking run, reference engine.
 
-    python benchmarks/pareto_continuous.py [OUT.png]
+    python experiments/pareto_continuous.py [OUT.png]
 
 Prints one line per configuration and the non-dominated points, and draws the two fronts
 (default docs/figures/pareto_continuous.png).
@@ -46,13 +46,14 @@ def pareto(points):
 
 def main(argv=None):
     from pneumo_fmu.engines.monolithic import simulate_reference
-    from pneumo_fmu.model.config import preset_config
+    from pneumo_fmu.studies.codec import config_from_flat
 
     argv = sys.argv[1:] if argv is None else argv
     out = argv[0] if argv else "docs/figures/pareto_continuous.png"
     rows = []
     for label, preset, options, gains in configurations():
-        m = simulate_reference(preset_config(preset, gains=gains, **options)).metrics
+        flat = {"preset": preset, **options, **{f"gains.{k}": v for k, v in gains.items()}}
+        m = simulate_reference(config_from_flat(flat)[0]).metrics
         rows.append((label, m))
         print(f"{label:58s} e_y {m['max_pos_error_mm']:.3f} mm  e_p "
               f"{m['max_pressure_error_bar']:.4f} bar  TV u_P {m['tv_uP_V_per_s']:7.1f}  "
@@ -76,7 +77,7 @@ def main(argv=None):
         star = pts[[label for label, _ in rows].index("continuous (the preset)")]
         ax.plot(*star, "*", color="C2", ms=14, label="preset continuous")
         ax.axvline(bound[0], color="C0", lw=0.8, ls="--")
-        ax.axhline(bound[1], color="C0", lw=0.8, ls="--", label="bound of the issue")
+        ax.axhline(bound[1], color="C0", lw=0.8, ls="--", label="target bound")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel(xl)
