@@ -1,6 +1,6 @@
 """Plant FMU step time under several Pythons: ``python benchmarks/plant_step.py``.
 
-Each interpreter (it needs fmpy and numpy; by default the venvs that tests/test_pythons.py
+Each interpreter (it needs fmpy and numpy; by default the venvs that tests/fmi/test_pythons.py
 keeps under the temporary folder, one per CPython 3.10-3.13) loads ``PneumaticPlant.fmu``
 with fmpy and times ``fmi2DoStep`` over 8000 steps of 1 ms with the valves driven by a
 square wave, three times; the median per step is printed with whether the FMU loaded its
@@ -53,13 +53,13 @@ os._exit(0)  # pythonfmu 0.7.0's unload at exit is not clean: leave without it
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--python", nargs="*", default=None, help="interpreters to measure "
-                        "(default: the venvs of tests/test_pythons.py)")
+                        "(default: the venvs of tests/fmi/test_pythons.py)")
     parser.add_argument("--fmu-dir", default=None, help="FMUs to use (default: build fresh)")
     args = parser.parse_args(argv)
     pythons = args.python or sorted(glob.glob(
         str(Path(tempfile.gettempdir()) / "pneumo-fmu-test-venvs" / "*" / "bin" / "python")))
     if not pythons:
-        print("no interpreter: pass --python, or run tests/test_pythons.py first",
+        print("no interpreter: pass --python, or run tests/fmi/test_pythons.py first",
               file=sys.stderr)
         return 2
     with tempfile.TemporaryDirectory() as tmp:

@@ -1,4 +1,5 @@
 import contextlib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -9,6 +10,9 @@ try:
     LIBCOSIM_ERROR = None
 except (ImportError, OSError) as exc:  # the optional extra is missing or does not load
     LIBCOSIM_ERROR = f"libcosimpy cannot be imported ({exc}); pip install 'libcosimpy==0.0.6'"
+
+#: The repository's root folder (``ROOT / "docs"``, ``ROOT / "examples"``).
+ROOT = Path(__file__).resolve().parents[1]
 
 #: for the tests that run libcosim (``from conftest import needs_libcosim``)
 needs_libcosim = pytest.mark.skipif(LIBCOSIM_ERROR is not None, reason=str(LIBCOSIM_ERROR))
@@ -70,3 +74,14 @@ def _dask_client(n_workers):
 def dask_client():
     """``with dask_client(n) as client:`` a Client on a real LocalCluster of ``n`` workers."""
     return _dask_client
+
+
+#: The fixtures that build FMUs: a test that uses one is marked ``fmu``.
+FMU_FIXTURES = {"fmu_dir", "fmi3_root"}
+
+
+def pytest_collection_modifyitems(items):
+    """Mark ``fmu`` every test that needs the built FMUs (``pytest -m "not fmu"``)."""
+    for item in items:
+        if FMU_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.fmu)

@@ -46,6 +46,7 @@ def test_bad_input_is_one_line_and_non_zero(capsys, args, match):
     assert re.search(match, err), err
 
 
+@pytest.mark.slow
 def test_csv_and_plots(tmp_path, capsys):
     out = tmp_path / "run" / "results.csv"
     figs = tmp_path / "figs"
@@ -73,6 +74,7 @@ def test_unwritable_output_is_a_clear_error(tmp_path, capsys):
     assert err.startswith(f"pneumo-fmu: error: cannot write {blocker / 'r.csv'}")
 
 
+@pytest.mark.slow
 def test_fmu_engine_through_the_cli(fmu_dir, tmp_path, capsys):
     out = tmp_path / "fmu.csv"
     assert main(["simulate", "--fmu-dir", str(fmu_dir), "--stop-time", "0.3", "--coupling",
@@ -82,6 +84,7 @@ def test_fmu_engine_through_the_cli(fmu_dir, tmp_path, capsys):
     assert read_csv(out).size == 301
 
 
+@pytest.mark.slow
 def test_fmu_engine_builds_missing_fmus(tmp_path, capsys):
     target = tmp_path / "fresh"
     assert main(["simulate", "--fmu-dir", str(target), "--stop-time", "0.02", "--json"]) == 0
@@ -103,6 +106,7 @@ def test_env_prints_the_host_environment(capsys):
     assert any(line.startswith("export PYTHONHOME=") for line in lines)
 
 
+@pytest.mark.slow
 def test_libcosim_engine_through_the_cli(fmu_dir, capsys):
     pytest.importorskip("libcosimpy", reason="libcosimpy (the libcosim extra) is not installed")
     assert main(["simulate", "--engine", "libcosim", "--fmu-dir", str(fmu_dir),

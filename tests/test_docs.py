@@ -33,6 +33,7 @@ def test_generated_page_is_fresh(page):
         "`python -m pneumo_fmu.docgen` and commit the result")
 
 
+@pytest.mark.slow
 def test_readme_results_table_is_fresh():
     from pneumo_fmu.docgen import readme_with_results
 
@@ -120,6 +121,7 @@ def _python_blocks(path):
     return re.findall(r"```python\n(.*?)```", path.read_text(), re.S)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("doc", ["README.md", *sorted(
     p.relative_to(ROOT).as_posix() for p in DOCS.glob("*.md") if _python_blocks(p))])
 def test_python_examples_run(doc, fmu_dir, tmp_path):

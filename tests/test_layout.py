@@ -76,6 +76,7 @@ def _cycle(graph):
     return None
 
 
+@pytest.mark.slow
 def test_every_import_of_the_package_names_a_module_or_a_name_of_one():
     """A relative import that counts its dots wrong (a module moved into a package) resolves
     to a module that does not exist; the graph above would silently leave it out."""
@@ -92,6 +93,7 @@ def test_every_import_of_the_package_names_a_module_or_a_name_of_one():
     assert not wrong, f"imports of modules that do not exist: {wrong}"
 
 
+@pytest.mark.slow
 def test_no_import_cycle_between_modules():
     graph, _ = _graph()
     cycle = _cycle(graph)
@@ -103,6 +105,7 @@ def test_the_cycle_finder_finds_a_cycle():
     assert _cycle({"a": {"b"}, "b": set()}) is None
 
 
+@pytest.mark.slow
 def test_subpackages_exist_and_cli_is_on_top():
     _, modules = _graph()
     for sub in ("model", "fmi", "engines", "studies"):
@@ -117,6 +120,7 @@ def _external(path):
     return {m.split(".")[0] for m in _imports(path) if not m.startswith("pneumo_fmu")}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", sorted((PACKAGE / "model").glob("*.py")), ids=lambda p: p.name)
 def test_the_model_imports_neither_fmpy_nor_pythonfmu(path):
     assert not _external(path) & {"fmpy", "pythonfmu", "libcosimpy", "pyssp_standard"}
@@ -142,6 +146,7 @@ def test_the_master_is_a_package_of_one_module_per_concept():
     assert names == {"__init__", "errors", "loading", "instance", "bindings", "coupled"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("module", CO_SIMULATION_ENGINES)
 def test_co_simulation_engines_know_variable_names_not_control_laws(module):
     graph, _ = _graph()

@@ -17,7 +17,7 @@ checked against libcosimpy 0.0.6 / libcosim 0.11.2 by running it):
   ``h_n = T_n / 1e9 - T_(n-1) / 1e9`` as doubles. These differ from the master's ``k * Ts``
   and ``Ts`` by a few ulps (t_9 = 9e6 / 1e9 != 9 * 1e-3), the only difference between the
   two: on the 8 s tracking run the trajectories agree to 3e-11 relative, and a Jacobi loop
-  with libcosim's time arithmetic reproduces libcosim bit for bit (tests/test_ssp.py);
+  with libcosim's time arithmetic reproduces libcosim bit for bit (tests/fmi/test_ssp.py);
 - the time series observer records after initialisation (step 0, t0) and after each step n
   (step n, T_n).
 

@@ -39,7 +39,7 @@
  * "undefined symbol: _Py_NoneStruct" (see pneumo_fmu.fmi.hostenv).
  *
  * Build:  cc -std=c11 -Wall -Wextra -Werror -I<fmpy>/c-code -o fmu_host fmu_host.c -ldl -lm
- * (tests/test_c_host.py adds -O2 -ffp-contract=off: no fused multiply-add, so the inputs are
+ * (tests/fmi/test_c_host.py adds -O2 -ffp-contract=off: no fused multiply-add, so the inputs are
  * the same doubles as Python's math.sin / math.cos expressions.)
  */
 #define _XOPEN_SOURCE 700

@@ -1,9 +1,9 @@
 """``pneumo-fmu compare``: the table, its files and figures, the command's registration."""
 
 import csv
-from pathlib import Path
 
 import pytest
+from conftest import ROOT
 
 from pneumo_fmu.cli import UsageError, _Parser
 from pneumo_fmu.model.metrics import rms_position_error
@@ -28,6 +28,7 @@ def _parser():
     return parser
 
 
+@pytest.mark.slow
 def test_compare_writes_one_table_csv_markdown_and_figures(tmp_path):
     configs = CONFIGURATIONS[:1] + CONFIGURATIONS[-2:-1]
     rows = compare(configs, ("tracking", "convergence"), stop_time=0.3, out=tmp_path)
@@ -84,9 +85,10 @@ def test_compare_on_the_bench_plant_runs_every_scenario_but_the_load_step(tmp_pa
     assert {r["scenario"] for r in table} == {"tracking", "convergence"}
 
 
-DOCS = Path(__file__).resolve().parents[1] / "docs"
+DOCS = ROOT / "docs"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("folder", sorted(COMMITTED_TABLES))
 def test_the_committed_table_is_what_its_command_prints(folder):
     """The whole committed compare.md equals the table its command writes (figures aside)."""

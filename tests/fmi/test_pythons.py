@@ -100,6 +100,7 @@ def gauss_seidel(fmu_dir):
     return co_simulate(replace(servo_config({}), stop_time=0.5), fmu_dir).data
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("minor", MINORS, ids=[f"3.{m}" for m in MINORS])
 def test_the_fmus_run_with_the_compiled_core_under_python(minor, fmu_dir, gauss_seidel):
     python = _venv(minor)

@@ -192,6 +192,7 @@ def _rewrite_member(fmu, member, edit):
             z.writestr(name, data)
 
 
+@pytest.mark.slow
 def test_cli_missing_fmu(fmu_dir, tmp_path, capsys):
     d = _copy_fmus(fmu_dir, tmp_path / "fmus")
     (d / "SlidingModeController.fmu").unlink()
@@ -211,6 +212,7 @@ def test_cli_missing_fmu(fmu_dir, tmp_path, capsys):
             if c.get("classname") == "reference"} == {"not run: the FMU checks failed"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("damage", "match"),
     [
@@ -256,6 +258,7 @@ def test_interrupted_write_leaves_no_file_that_looks_complete(tmp_path, monkeypa
     assert list(tmp_path.iterdir()) == []  # neither a truncated out.csv nor a leftover part
 
 
+@pytest.mark.slow
 def test_interrupted_simulation_writes_nothing(fmu_dir, tmp_path, monkeypatch, capsys):
     import pneumo_fmu.engines.master as master
 

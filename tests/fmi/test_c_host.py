@@ -1,6 +1,6 @@
 """A host with no Python in it.
 
-``tests/c_host/fmu_host.c`` is a small C FMI 2.0 co-simulation importer. It is compiled here
+``tests/fmi/c_host/fmu_host.c`` is a small C FMI 2.0 co-simulation importer. It is compiled here
 with the system C compiler against fmpy's bundled FMI headers, loads the plant FMU's shared
 library with ``dlopen``, drives it with a fixed input sequence defined in C and prints the
 outputs; the same sequence run through fmpy's ``FMU2Slave`` in this process gives the same
@@ -8,7 +8,7 @@ numbers (bit-identical when this test was written: maximum difference 0 over 100
 
 The host runs with :func:`pneumo_fmu.fmi.hostenv.host_environment` and a bare ``PATH``
 (``os.defpath``), so nothing else of this Python's environment reaches it. A stub FMU written
-in C (``tests/c_host/stub_fmu.c``) checks the host's own logic: value references read from
+in C (``tests/fmi/c_host/stub_fmu.c``) checks the host's own logic: value references read from
 the model description, every status checked, cleanup after errors.
 """
 
@@ -162,6 +162,7 @@ def test_host_has_no_python_in_it(host):
     assert not [lib for lib in needed if "python" in lib], needed
 
 
+@pytest.mark.slow
 def test_host_matches_fmpy(host, plant_dir):
     env = _bare_env(**hostenv.host_environment())
     proc = run_host(host, plant_dir, env)
@@ -178,6 +179,7 @@ def test_host_matches_fmpy(host, plant_dir):
     assert np.ptp(y) > 1e-3 and np.ptp(p_P) > 1e4 and m_air[-1] > 0.0  # the piston moved
 
 
+@pytest.mark.slow
 def test_host_exits_cleanly_after_compiling_the_slave(host, plant_dir, tmp_path):
     # Regression: pythonfmu 0.7.0's library destructor writes to freed memory at process exit;
     # on a fresh FMU folder (the bundled modules compiled and their .pyc written) a short run

@@ -46,6 +46,7 @@ def one_worker(dask_client):
         yield c
 
 
+@pytest.mark.slow
 def test_infrastructure_failures_are_recorded_apart_rerun_by_resume_and_fail_the_exit(
         one_worker, fmu_dir, tmp_path, capsys):
     """Cases that cannot load their FMU ("does not exist") are not results."""
@@ -84,6 +85,7 @@ def test_infrastructure_failures_are_recorded_apart_rerun_by_resume_and_fail_the
     assert main(["sweep-report", str(out)]) == 0
 
 
+@pytest.mark.slow
 def test_cli_sweep_exits_non_zero_when_cases_failed_for_infrastructure(
         fmu_dir, tmp_path, capsys, monkeypatch):
     spec_path = _spec(tmp_path, stop=2.0)
@@ -110,6 +112,7 @@ def test_cli_sweep_exits_non_zero_when_cases_failed_for_infrastructure(
     assert (read_results(out)["status"] == "ok").all()
 
 
+@pytest.mark.slow
 def test_resume_with_a_changed_spec_is_refused(fmu_dir, tmp_path):
     out = tmp_path / "res"
     run_sweep(load_spec(_spec(tmp_path)), out, n_workers=1, fmu_dir=fmu_dir, progress=False,
@@ -124,6 +127,7 @@ def test_resume_with_a_changed_spec_is_refused(fmu_dir, tmp_path):
     assert (out / "_sweep.json").read_text() == meta  # nor overwritten
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damage", ["empty", "garbage"])
 def test_report_names_a_corrupt_part_file(fmu_dir, tmp_path, capsys, damage):
     out = tmp_path / "res"

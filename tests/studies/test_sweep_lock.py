@@ -59,6 +59,7 @@ def _contend(folder, barrier, holders, hold_s):
         store.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("stale", ["dead pid", "empty"])
 def test_contending_writers_from_a_stale_lock_get_one_holder(tmp_path, stale):
     ctx = multiprocessing.get_context("fork")

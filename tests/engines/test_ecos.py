@@ -20,6 +20,7 @@ def _max_diff(a, b):
     return max(float(np.max(np.abs(a[n] - b[n]))) for n in b.dtype.names)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("config", [
     SimulationConfig(stop_time=1.0),
     SimulationConfig(law="prescribed", scenario="convergence", plant="ideal", stop_time=1.0),
@@ -34,6 +35,7 @@ def test_ecos_is_the_masters_jacobi_coupling(fmu_dir, config):
     assert _max_diff(ecos.data, master.data) == 0.0
 
 
+@pytest.mark.slow
 def test_ecos_over_the_whole_run_differs_only_by_its_clock(fmu_dir):
     from pneumo_fmu.engines.ecos import simulate_ecos
 
@@ -48,6 +50,7 @@ def test_ecos_over_the_whole_run_differs_only_by_its_clock(fmu_dir):
         assert ecos.metrics[key] == pytest.approx(value, rel=1e-6), key
 
 
+@pytest.mark.slow
 def test_isolated_mode_runs_each_fmu_in_its_own_process(fmu_dir, tmp_path, monkeypatch):
     import os
 
@@ -77,6 +80,7 @@ def test_the_closed_loop_fmu_runs_in_ecos(fmu_dir):
         assert np.array_equal(rows[:last, 1 + j], master[var][:last]), name
 
 
+@pytest.mark.slow
 def test_cli_ecos_engine_prints_clean_json(fmu_dir, capsys):
     assert main(["simulate", "--engine", "ecos", "--fmu-dir", str(fmu_dir), "--stop-time",
                  "0.3", "--json"]) == 0

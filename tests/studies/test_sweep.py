@@ -6,13 +6,14 @@ import logging
 import math
 import os
 import signal
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 pytest.importorskip("distributed")
 pytest.importorskip("pyarrow")
+
+from conftest import ROOT
 
 from pneumo_fmu.model.config import preset_config  # noqa: E402
 from pneumo_fmu.studies.sweep import (  # noqa: E402
@@ -30,7 +31,7 @@ from pneumo_fmu.studies.sweep import (  # noqa: E402
 from pneumo_fmu.studies.sweep_report import format_summary, plot_report, summarize  # noqa: E402
 from pneumo_fmu.studies.sweep_store import results_case_ids  # noqa: E402
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = ROOT / "examples"
 STOP = 0.5  # [s] short runs: the loop, not the physics, is under test
 
 
@@ -238,6 +239,7 @@ def test_a_failing_case_is_a_row_with_its_message(fmu_dir, tmp_path, inputs, fmu
 # ----------------------------------------------------------------- on a real cluster
 
 
+@pytest.mark.slow
 def test_sweep_rows_match_direct_runs(client, fmu_dir, tmp_path):
     import pandas as pd
 
@@ -267,6 +269,7 @@ def test_sweep_rows_match_direct_runs(client, fmu_dir, tmp_path):
         assert math.isnan(row["reaching_time_s"])  # tracking: no reaching time
 
 
+@pytest.mark.slow
 def test_resume_gives_the_table_of_an_uninterrupted_run(client, fmu_dir, tmp_path):
     spec = small_spec(3)
     whole = tmp_path / "whole"
@@ -301,6 +304,7 @@ def test_resume_gives_the_table_of_an_uninterrupted_run(client, fmu_dir, tmp_pat
         run_sweep(spec, part, client=client, fmu_dir=fmu_dir, progress=False, resume=True)
 
 
+@pytest.mark.slow
 def test_sweep_survives_a_killed_worker(fmu_dir, tmp_path):
     from distributed import Client, LocalCluster
 
@@ -371,6 +375,7 @@ def test_summary_fraction_within_bounds_per_law(bounds, expected):
     assert "within bounds: max_pos_error_mm <=" in format_summary(groups)
 
 
+@pytest.mark.slow
 def test_report_plots(tmp_path):
     files = plot_report(fake_results(), tmp_path / "plots")
     assert [f.name for f in files] == ["robustness_map.png", "histograms.png", "grid_map.png"] \
@@ -388,6 +393,7 @@ def _cli(argv):
     return args.func(args)
 
 
+@pytest.mark.slow
 def test_cli_sweep_on_a_scheduler_then_report(client, fmu_dir, tmp_path, capsys):
     spec = tmp_path / "cli.toml"
     spec.write_text(f'[sweep]\nname = "cli"\n[fixed]\nstop_time = {STOP}\n'

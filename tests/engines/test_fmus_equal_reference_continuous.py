@@ -9,6 +9,7 @@ from pneumo_fmu.engines.monolithic import simulate_reference
 from pneumo_fmu.model.config import preset_config
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("preset", "options"), [
     ("continuous", {"scenario": "disturbance", "pressure_reference": "min-air"}),
     ("continuous", {"law": "continuous-twisting", "discretization": "implicit",

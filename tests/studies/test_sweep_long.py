@@ -8,6 +8,7 @@ pytest.importorskip("distributed")
 from pneumo_fmu.studies.sweep_resources import long_sweep  # noqa: E402
 
 
+@pytest.mark.slow
 def test_a_long_sweep_in_one_worker_has_flat_resources_and_no_failure(fmu_dir, tmp_path):
     r = long_sweep(400, fmu_dir=fmu_dir, out=tmp_path / "long")
     assert (r["cases"], r["ok"], r["failed"], r["infrastructure"]) == (400, 400, 0, 0)

@@ -3,14 +3,12 @@ a licence that matches pyproject.toml (docs/fmus.md, "Installed from a wheel")."
 
 import ast
 import shutil
-from pathlib import Path
 
 import pytest
+from conftest import ROOT
 
 from pneumo_fmu.fmi import bundle
 from pneumo_fmu.fmi.interface import ALL_FMU_NAMES
-
-ROOT = Path(__file__).resolve().parents[1]
 
 try:
     import tomllib
@@ -43,6 +41,7 @@ def test_a_checkout_builds_from_fmu_src():
     assert bundle.fmu_sources() == ROOT / "fmu_src"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fmi", [2, 3])
 def test_an_installed_copy_of_the_scripts_gives_the_same_fmus(tmp_path, monkeypatch, fmi):
     """The wheel's ``pneumo_fmu/_slaves/`` is found first; the FMUs' content hashes (what

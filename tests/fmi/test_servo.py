@@ -40,6 +40,7 @@ def test_simulate_fmu_gives_the_masters_gauss_seidel_rows_bit_for_bit(fmu_dir, p
         assert np.array_equal(servo[name], master[var]), name
 
 
+@pytest.mark.slow
 def test_a_step_of_several_periods_gives_every_fifth_row(fmu_dir):
     servo = _servo_run(fmu_dir, {}, 0.5, step_size=5e-3)
     master = co_simulate(servo_config({}), fmu_dir).data[:501]
@@ -87,6 +88,7 @@ def test_the_interface_has_the_outputs_and_parameters_of_the_closed_loop(fmu_dir
     assert params == ["law", "scenario", "plant", "M", "seed"]
 
 
+@pytest.mark.slow
 def test_fmu_manipulation_toolboxs_checker_finds_it_compliant(fmu_dir):
     pytest.importorskip("fmu_manipulation_toolbox", reason="extra 'check' not installed")
     out = subprocess.run(
@@ -105,6 +107,7 @@ def _digests(folder):
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.iterdir())}
 
 
+@pytest.mark.slow
 def test_two_builds_give_the_same_bytes(fmu_dir, tmp_path):
     build_all(tmp_path / "again")
     first, again = _digests(fmu_dir), _digests(tmp_path / "again")
@@ -112,6 +115,7 @@ def test_two_builds_give_the_same_bytes(fmu_dir, tmp_path):
     assert first == again
 
 
+@pytest.mark.slow
 def test_source_date_epoch_sets_every_timestamp(tmp_path, monkeypatch):
     monkeypatch.setenv("SOURCE_DATE_EPOCH", "1700000000")  # 2023-11-14T22:13:20Z
     build_all(tmp_path)
@@ -133,6 +137,7 @@ def _bundled(fmu):
     return {n[len(prefix):] for n in names if n.startswith(prefix)}
 
 
+@pytest.mark.slow
 def test_each_fmu_bundles_only_what_its_slave_imports(fmu_dir):
     sources = PACKAGE_DIR.parent / "fmu_src"
     for name in ALL_FMU_NAMES:
@@ -161,6 +166,7 @@ def test_the_compiled_core_is_stripped_and_carries_no_build_path():
     assert Path(cores[0]).stat().st_size < 100_000
 
 
+@pytest.mark.slow
 def test_a_build_leaves_the_modules_of_a_loaded_fmu_of_the_same_content(tmp_path):
     """A build imports its staged copy under the names of the bundle it makes; an FMU of the
     same content loaded in this process holds its modules under those names, and the build

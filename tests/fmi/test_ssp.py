@@ -76,6 +76,7 @@ def test_the_base_step_annotation_is_the_one_libcosim_reads(ssp_path):
     assert '<osp:Algorithm>' in ssd and '<osp:FixedStepAlgorithm baseStepSize="0.001"/>' in ssd
 
 
+@pytest.mark.slow
 def test_a_config_goes_into_the_parameter_sets_and_the_step(fmu_dir, tmp_path):
     cfg = SimulationConfig(law="prescribed", scenario="convergence", Ts=2e-3)
     path = write_ssp(fmu_dir, tmp_path / "custom.ssp", cfg)
@@ -122,6 +123,7 @@ def tracking_runs(fmu_dir, ssp_path):
     return simulate_libcosim(cfg, ssp_path), co_simulate(cfg, fmu_dir, "jacobi")
 
 
+@pytest.mark.slow
 @needs_libcosim
 def test_libcosim_loads_and_runs_the_package(ssp_path, tmp_path):
     from libcosimpy.CosimExecution import CosimExecution
@@ -210,6 +212,7 @@ def jacobi_with_libcosim_times(cfg, fmu_dir):
     return np.ascontiguousarray(np.array(rows)).view(result_dtype()).ravel()
 
 
+@pytest.mark.slow
 @needs_libcosim
 def test_the_only_difference_is_libcosims_nanosecond_time(fmu_dir, tracking_runs):
     """Same Jacobi exchange, initial exchange and row semantics: with libcosim's times and
@@ -224,6 +227,7 @@ def test_the_only_difference_is_libcosims_nanosecond_time(fmu_dir, tracking_runs
     assert lc.data["time"][9] == 9e6 / 1e9 and ms.data["time"][9] == 9 * 1e-3
 
 
+@pytest.mark.slow
 @needs_libcosim
 @pytest.mark.parametrize(
     "cfg",
@@ -246,6 +250,7 @@ def test_libcosim_applies_a_non_default_config(fmu_dir, ssp_path, cfg):
     assert max(errors.values()) <= REL_TOL, errors
 
 
+@pytest.mark.slow
 @needs_libcosim
 def test_libcosim_from_a_folder_of_fmus_writes_the_package_for_the_config(fmu_dir):
     from pneumo_fmu.engines.libcosim import simulate_libcosim

@@ -28,6 +28,7 @@ def _recorded_inputs(fidelity, stop_time=1.6):
     return plant.const, xs, us
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fidelity", ["realistic", "ideal"])
 def test_fixed_step_integration_matches_radau(fidelity):
     c, xs, us = _recorded_inputs(fidelity)

@@ -213,6 +213,7 @@ def test_chattering_free_configuration_divides_the_total_variation_by_five(paper
     assert m["max_pos_error_mm"] <= 1.0 and m["max_pressure_error_bar"] <= 0.03
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "plant", [{"bench": BenchParameters(M=12.0)}, {"bench": BenchParameters(M=25.0)},
               {"effects": RealisticEffects(F_c=60.0)}], ids=["M=12kg", "M=25kg", "F_c=60N"])

@@ -2,10 +2,10 @@
 and the air floor of a leaking three-way valve."""
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 from pneumo_fmu.engines.monolithic import simulate_reference
 from pneumo_fmu.model.airfloor import air_floor, holding_draw, null_pressure
@@ -15,7 +15,7 @@ from pneumo_fmu.model.params import BenchParameters, ControllerGains
 from pneumo_fmu.model.reference import TrajectoryParameters
 from pneumo_fmu.model.valve import iso6358_flow, iso6358_flow_array
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+EXAMPLES = ROOT / "examples"
 #: The preset continuous's first version: the observer's friction on its estimate (no
 #: feedforward, no start-of-motion window, no input delay).
 ON_ESTIMATE = {"obs_F_c": 30.0, "obs_F_ff": 0.0, "L_y": 300.0, "start_window": 0.0,
@@ -35,6 +35,7 @@ def test_friction_feedforward_follows_the_desired_velocity_only():
     assert observer_friction(-0.3, 0.2, 30.0, 0.0, 0.01) == pytest.approx(-30.0)
 
 
+@pytest.mark.slow
 def test_the_friction_sign_from_the_reference_removes_the_start_of_motion_error():
     """The preset's second version (the feedforward) against its first (the friction on the
     estimate), all else equal."""
@@ -61,6 +62,7 @@ def test_bad_feedforward_is_refused_with_its_range():
         ControllerGains(obs_v_ff=0.0)
 
 
+@pytest.mark.slow
 def test_the_friction_on_the_estimate_hunts_on_the_bench_and_the_feedforward_does_not():
     """Bench plant, 8 s: the limit cycle, and the preset against the paper's twisting."""
     paper = simulate_reference(preset_config("paper", plant="bench")).metrics
@@ -110,6 +112,7 @@ def test_air_floor_is_below_every_measured_run_and_rises_with_the_lowest_pressur
     assert higher < run["air_g"] * 1e-3
 
 
+@pytest.mark.slow
 def test_the_continuous_uncertainty_example_draws_the_same_benches():
     from pneumo_fmu.studies.sweep_spec import case_config, expand_cases, load_spec
 
@@ -148,6 +151,7 @@ def test_the_observers_restart_at_each_start_of_motion_and_its_state():
     assert abs(d_off - state["x_obs"][2]) < 0.1 * abs(state["x_obs"][2] - restarted)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("draw", [51, 191])
 def test_the_start_of_motion_window_brings_failing_uncertain_benches_within_3_mm(draw):
     """Two draws of the bench-uncertainty sweep that the preset continuous failed at the start

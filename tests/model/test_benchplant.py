@@ -3,10 +3,10 @@
 import json
 import math
 import random
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 from pneumo_fmu.cli import main
 from pneumo_fmu.engines.monolithic import simulate_reference
@@ -143,7 +143,7 @@ def test_the_papers_rank_order_holds_on_the_bench(seed):
 def test_the_uncertainty_example_samples_exactly_the_documented_ranges():
     from pneumo_fmu.studies.sweep_spec import expand_cases, load_spec
 
-    spec = load_spec(Path(__file__).resolve().parent.parent / "examples"
+    spec = load_spec(ROOT / "examples"
                      / "bench-uncertainty.toml")
     sampled = {k.removeprefix("bench_effects."): v for k, v in spec.random.items()
                if k.startswith("bench_effects.") and k != "bench_effects.comp_delay"}
@@ -166,6 +166,7 @@ def test_the_bench_is_far_from_the_realistic_plant():
     assert bench["max_pressure_error_bar"] > 3 * real["max_pressure_error_bar"]
 
 
+@pytest.mark.slow
 def test_the_one_effect_at_a_time_command_prints_every_row(capsys):
     assert main(["bench-effects"]) == 0
     out = capsys.readouterr().out
@@ -175,10 +176,11 @@ def test_the_one_effect_at_a_time_command_prints_every_row(capsys):
     # docs/bench.md shows the table as the command prints it: regenerate the page's block
     # from `pneumo-fmu bench-effects` when a change moves a figure
     table = out.split("\n", 1)[1]
-    page = (Path(__file__).resolve().parent.parent / "docs" / "bench.md").read_text()
+    page = (ROOT / "docs" / "bench.md").read_text()
     assert table in page, "docs/bench.md's one-effect table differs from pneumo-fmu bench-effects"
 
 
+@pytest.mark.slow
 def test_the_band_gives_percentiles_and_the_papers_place(tmp_path):
     pd = pytest.importorskip("pandas")
     from pneumo_fmu.studies.sweep_report import band, format_band, plot_band

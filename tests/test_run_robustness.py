@@ -60,6 +60,7 @@ def test_seed_outside_the_range_is_refused_in_a_sweep_spec():
         expand_cases(spec)
 
 
+@pytest.mark.slow
 def test_too_long_run_is_refused_up_front_with_the_memory_it_needs(capsys, fmu_dir):
     start = time.perf_counter()
     err = _one_line_error(capsys, ["simulate", "--fmu-dir", str(fmu_dir),
@@ -109,6 +110,7 @@ def _start(args, cwd):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("delay", [1.5, 2.0, 2.5, 3.0])
 def test_ctrl_c_during_a_co_simulation_is_an_interrupt(fmu_dir, tmp_path, delay):
     proc = _start(["simulate", "--fmu-dir", str(fmu_dir), "--stop-time", "600", "--out",
@@ -122,6 +124,7 @@ def test_ctrl_c_during_a_co_simulation_is_an_interrupt(fmu_dir, tmp_path, delay)
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_sigterm_while_writing_leaves_no_partial_file(tmp_path):
     child = textwrap.dedent("""
         import os, signal, sys, time

@@ -134,6 +134,7 @@ def test_an_altered_fmi3_fmu_is_refused_before_it_loads(fmi3_root, tmp_path):
         co_simulate(SimulationConfig(stop_time=0.01), tmp_path, fmi=3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("coupling", COUPLINGS)
 @pytest.mark.parametrize("plant", PLANT_FIDELITIES)
 @pytest.mark.parametrize("scenario", ["tracking", "convergence"])
@@ -207,6 +208,7 @@ def test_messages_name_the_fmi3_calls():
         "not an Int64; fmi3SetFMUState, fmi3DoStep")
 
 
+@pytest.mark.slow
 def test_ecos_runs_the_fmi3_fmus_as_the_jacobi_master(fmu_dir, fmi3_root):
     config = SimulationConfig(stop_time=1.0)
     in_ecos = simulate_ecos(config, fmi3_root, fmi=3).data
@@ -215,7 +217,7 @@ def test_ecos_runs_the_fmi3_fmus_as_the_jacobi_master(fmu_dir, fmi3_root):
     # over 1 s ecos's accumulated clock (t += Ts) still gives the FMUs the same doubles
     assert in_ecos.tobytes() == jacobi.tobytes()
     assert np.ptp(in_ecos["u_P"]) > 0.1
-    # beyond, its clock drifts by ulps (tests/test_ecos.py): the same drift as with FMI 2.0,
+    # beyond, its clock drifts by ulps (tests/engines/test_ecos.py): the same drift as with FMI 2.0,
     # so ecos runs the two versions bit for bit alike, and the figures stay the master's
     longer = SimulationConfig(stop_time=2.7)
     three = simulate_ecos(longer, fmi3_root, fmi=3)
@@ -226,6 +228,7 @@ def test_ecos_runs_the_fmi3_fmus_as_the_jacobi_master(fmu_dir, fmi3_root):
         assert three.metrics[key] == pytest.approx(value, rel=1e-6, nan_ok=True), key
 
 
+@pytest.mark.slow
 def test_ecos_reads_the_fmi3_ssp_package(fmu_dir, fmi3_root):
     three = fmi3_root / FMI3_DIR / SSP_NAME
     assert check_ssp(three) == []
@@ -250,6 +253,7 @@ def test_ecos_refuses_an_fmi3_enumeration_it_cannot_set(fmi3_root):
         simulate_ecos(SimulationConfig(law="prescribed", stop_time=0.01), fmi3_root, fmi=3)
 
 
+@pytest.mark.slow
 def test_simulate_cli_runs_fmi3_with_the_fmi2_metrics(fmu_dir, fmi3_root, capsys):
     args = ["simulate", "--stop-time", "0.5", "--json"]
     assert main([*args, "--fmu-dir", str(fmu_dir)]) == 0
@@ -260,6 +264,7 @@ def test_simulate_cli_runs_fmi3_with_the_fmi2_metrics(fmu_dir, fmi3_root, capsys
     assert "libcosim imports FMI 1.0 and 2.0 only" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_validate_fmi3_compares_with_the_same_reference_results(fmi3_root, tmp_path, capsys):
     junit = tmp_path / "junit.xml"
     assert main(["validate", "--fmi", "3", "--fmu-dir", str(fmi3_root), "--junit",
@@ -279,6 +284,7 @@ def _digests(folder):
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.iterdir())}
 
 
+@pytest.mark.slow
 def test_build_cli_fmi3_gives_the_same_bytes(fmi3_root, tmp_path, capsys):
     assert main(["build", "--out", str(tmp_path), "--fmi", "3"]) == 0
     assert capsys.readouterr().out.count("built ") == 3  # the three FMUs (and their SSP)

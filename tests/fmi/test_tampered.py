@@ -43,6 +43,7 @@ def _edit_physics(items):
     items[name] = items[name].replace(b"H_MAX = 1e-4", b"H_MAX = 1e-3")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("damage", "match"),
     [
@@ -71,6 +72,7 @@ def test_tampered_fmu_is_refused_by_simulate_and_reported_by_validate(
     assert "1 problem(s)" in out and match in out
 
 
+@pytest.mark.slow
 def test_validate_reports_an_fmu_that_exits_its_process(fmu_dir, tmp_path, capsys):
     """A slave calling os._exit(3) must not make validate exit 3 ("3 problems")."""
     d = _copy(fmu_dir, tmp_path / "fmus")

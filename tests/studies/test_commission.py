@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 from pneumo_fmu.engines.monolithic import simulate_reference
 from pneumo_fmu.model import control
@@ -28,6 +29,7 @@ def off_nominal_bench():
     return preset_config("continuous", plant="bench", bench_effects=OFF_NOMINAL)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("effects", "tolerance"), [(BENCH_EFFECTS, 0.1), (OFF_NOMINAL, 0.25)])
 def test_identification_recovers_the_benchs_friction(effects, tolerance):
     config = preset_config("continuous", plant="bench", bench_effects=effects)
@@ -64,6 +66,7 @@ def test_commissioning_needs_the_observer():
         commission(preset_config("paper", plant="bench"))
 
 
+@pytest.mark.slow
 def test_the_commissioned_controller_keeps_an_off_nominal_bench(off_nominal_bench):
     before = simulate_reference(off_nominal_bench).metrics
     config = commissioned(off_nominal_bench)
@@ -108,6 +111,7 @@ def test_bad_friction_gains_are_refused(changes, match):
         ControllerGains(**changes)
 
 
+@pytest.mark.slow
 def test_the_controller_state_holds_the_bristles(off_nominal_bench):
     config = commissioned(off_nominal_bench)
     ctrl = config.make_controller()
@@ -129,6 +133,7 @@ def test_the_controller_state_holds_the_bristles(off_nominal_bench):
     assert again == first
 
 
+@pytest.mark.slow
 def test_fmu_engine_reproduces_the_commissioned_controller(fmu_dir, off_nominal_bench):
     from pneumo_fmu.engines.master import co_simulate
 
@@ -139,6 +144,7 @@ def test_fmu_engine_reproduces_the_commissioned_controller(fmu_dir, off_nominal_
         assert fmu[key] == pytest.approx(value, rel=1e-9, abs=1e-300), key
 
 
+@pytest.mark.slow
 def test_a_sweep_case_commissions_its_controller(fmu_dir):
     pytest.importorskip("distributed")
     from pneumo_fmu.engines.master import co_simulate
@@ -156,6 +162,7 @@ def test_a_sweep_case_commissions_its_controller(fmu_dir):
     assert row["max_pos_error_mm"] != plain["max_pos_error_mm"]
 
 
+@pytest.mark.slow
 def test_cli_simulate_commission_prints_the_gains(capsys):
     from pneumo_fmu.cli import main
 
@@ -180,11 +187,10 @@ def test_cli_commission_without_the_observer_is_a_usage_error(capsys):
 
 
 def test_the_commissioned_example_draws_the_same_benches():
-    from pathlib import Path
 
     from pneumo_fmu.studies.sweep_spec import expand_cases, load_spec
 
-    examples = Path(__file__).resolve().parents[1] / "examples"
+    examples = ROOT / "examples"
     base = load_spec(examples / "bench-uncertainty-continuous.toml")
     spec = load_spec(examples / "bench-uncertainty-continuous-commissioned.toml")
     assert spec.random == base.random and spec.samples == base.samples

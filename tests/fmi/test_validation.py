@@ -36,6 +36,7 @@ def test_the_comparison_catches_a_deviation(fmu_dir):
     assert np.array_equal(reference["time"], shifted["time"])
 
 
+@pytest.mark.slow
 def test_validate_command_exits_zero_on_a_fresh_build(fmu_dir, capsys, tmp_path):
     import importlib.util
 

@@ -32,6 +32,7 @@ def _assert_same_run(a, b):
         assert a.metrics[key] == pytest.approx(value, rel=REL_TOL, abs=1e-300), key
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario", ["tracking", "convergence"])
 @pytest.mark.parametrize("law", ["twisting", "prescribed"])
 def test_fmu_engine_gauss_seidel_reproduces_the_reference_engine_on_bench(fmu_dir, law,
@@ -40,6 +41,7 @@ def test_fmu_engine_gauss_seidel_reproduces_the_reference_engine_on_bench(fmu_di
     _assert_same_run(co_simulate(config, fmu_dir, "gauss-seidel"), simulate_reference(config))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("law", ["twisting", "prescribed"])
 def test_jacobi_is_the_reference_engine_with_one_sample_of_board_delay(fmu_dir, law):
     """Jacobi coupling delays the controller's output by one sample: on the bench plant
@@ -57,6 +59,7 @@ def ssp_path(fmu_dir):
     return write_ssp(fmu_dir)
 
 
+@pytest.mark.slow
 @needs_libcosim
 @pytest.mark.parametrize("law", ["twisting", "prescribed"])
 def test_libcosim_matches_the_master_in_jacobi_coupling_on_bench(fmu_dir, ssp_path, law):
@@ -66,6 +69,7 @@ def test_libcosim_matches_the_master_in_jacobi_coupling_on_bench(fmu_dir, ssp_pa
     _assert_same_run(simulate_libcosim(cfg, ssp_path), co_simulate(cfg, fmu_dir, "jacobi"))
 
 
+@pytest.mark.slow
 def test_the_package_holds_a_schema_valid_bench_parameter_set(ssp_path):
     assert check_ssp(ssp_path) == []
     values = read_parameter_set(ssp_path, BENCH_SSV)
@@ -76,7 +80,7 @@ def test_the_package_holds_a_schema_valid_bench_parameter_set(ssp_path):
     assert values["bench_effects"] == 1 and values["bench.F_s"] == BENCH_EFFECTS.F_s
 
 
-# the bench plant's FMU state: tests/test_fmus.py, parametrized on the plant
+# the bench plant's FMU state: tests/fmi/test_fmus.py, parametrized on the plant
 
 
 @pytest.mark.parametrize(("params", "message"), [
@@ -97,6 +101,7 @@ def test_bad_bench_parameters_are_refused_at_initialisation(fmu_dir, params, mes
         inst.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("law", "scenario"), REFERENCE_RUNS)
 def test_fmu_outputs_match_the_committed_bench_reference(fmu_dir, law, scenario):
     reference = read_csv(reference_file(default_reference_dir(), law, scenario, "bench"))
@@ -106,6 +111,7 @@ def test_fmu_outputs_match_the_committed_bench_reference(fmu_dir, law, scenario)
     assert compare_with_reference(result, realistic, "realistic") != []  # a different plant
 
 
+@pytest.mark.slow
 def test_a_bench_run_after_a_realistic_run_in_the_same_process(fmu_dir, tmp_path):
     """Each co-simulation extracts the FMUs afresh and removes them after; the second run
     reuses the bundled package already imported, so the bench plant must not need a late

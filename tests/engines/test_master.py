@@ -100,6 +100,7 @@ def test_runs_reuse_the_loaded_fmus_and_start_afresh(fmu_dir):
         np.testing.assert_array_equal(first[name], again[name], err_msg=name)
 
 
+@pytest.mark.slow
 def test_mappings_and_memory_stay_flat_over_200_runs(fmu_dir):
     config = SimulationConfig(stop_time=0.005)
     for _ in range(5):  # warm-up: first loads, allocator pools

@@ -54,6 +54,7 @@ def _plant(group, name, value):
     return Plant(bench, effects, sensors, (0.0, 0.0, p0, p0))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("drive", [0.0, 0.3], ids=["closed", "driven"])
 @pytest.mark.parametrize(("group", "name", "edge", "value"), CASES,
                          ids=[f"{n}-{e}" for _, n, e, _ in CASES])

@@ -168,6 +168,7 @@ class _CompiledSwitch:
         return list({c.__file__: c for _, c in self.saved.values() if c is not None}.values())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper", "bench plant", "other laws"])
 @pytest.mark.parametrize("coupling", ["gauss-seidel", "jacobi"])
 def test_the_fmus_give_the_same_run_with_and_without_the_compiled_path(fmu_dir, name,

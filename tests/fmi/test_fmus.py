@@ -57,7 +57,7 @@ def test_each_fmu_simulates_alone_with_its_default_experiment(fmu_dir, name):
 
 
 def _folder(request, fmi):
-    """The FMU folder of FMI version ``fmi`` (the FMI 3.0 variants: tests/test_fmi3.py)."""
+    """The FMU folder of FMI version ``fmi`` (the FMI 3.0 variants: tests/fmi/test_fmi3.py)."""
     return request.getfixturevalue("fmu_dir" if fmi == 2 else "fmi3_root")
 
 
@@ -70,6 +70,7 @@ _CALLS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("fmi", "modules"), [(2, ["pythonfmu"]),
                                              (3, ["pythonfmu", "pythonfmu3"])])
 def test_fmu_runs_where_the_project_is_not_importable(request, fmi, modules):
@@ -161,6 +162,7 @@ def test_reset_restores_the_initial_run(fmu_dir):
     np.testing.assert_array_equal(first, again)
 
 
+@pytest.mark.slow
 def test_gauss_seidel_and_jacobi_differ_by_the_sample_of_delay(fmu_dir):
     cfg = SimulationConfig(stop_time=2.0)
     gs = co_simulate(cfg, fmu_dir, "gauss-seidel")
