@@ -143,8 +143,8 @@ def build_parser():
     val.add_argument("--fmu-dir", default="dist", metavar="DIR",
                      help="folder of the FMUs (default: dist, built when missing)")
     val.add_argument("--reference-dir", default=None, metavar="DIR",
-                     help="folder of the reference results (default: tests/reference of the "
-                     "source tree)")
+                     help="folder of the reference results (default: the ones installed with the "
+                     "package, pneumo_fmu/fmi/reference)")
     val.add_argument("--junit", default=None, metavar="FILE",
                      help="also write a JUnit XML report, one test case per FMU check and "
                      "per reference comparison (for CI)")
@@ -386,8 +386,10 @@ def _cmd_validate(args):
     from pathlib import Path
 
     from .fmi.interface import FMI3_DIR
-    from .fmi.validation import validate_in_child, write_junit
+    from .fmi.validation import check_reference_dir, validate_in_child, write_junit
 
+    if args.reference_dir is not None:
+        check_reference_dir(args.reference_dir)
     folder = Path(args.fmu_dir) / FMI3_DIR if args.fmi == 3 else Path(args.fmu_dir)
     if not any(folder.glob("*.fmu")):
         _ensure_fmus(args.fmu_dir, args.fmi)

@@ -270,13 +270,22 @@ def write_pages(docs_dir):
 def main(argv=None):
     """``python -m pneumo_fmu.docgen [DOCS_DIR]`` (default: docs/ of the source tree, and then
 also the results table of its README.md)."""
-    argv = sys.argv[1:] if argv is None else argv
+    import argparse
+
+    parser = argparse.ArgumentParser(
+        prog="python -m pneumo_fmu.docgen",
+        description="Regenerate the generated pages (interface.md, cli.md) and the README's "
+        "results table.")
+    parser.add_argument("docs", nargs="?", default=None, metavar="DOCS_DIR",
+                        help="write the pages there instead of docs/ of the source tree (the "
+                        "README is then left alone)")
+    args = parser.parse_args(argv)
     root = Path(__file__).resolve().parents[1]
-    docs = Path(argv[0]) if argv else root / "docs"
+    docs = Path(args.docs) if args.docs else root / "docs"
     for path in write_pages(docs):
         print(f"wrote {path}")
     readme = root / "README.md"
-    if not argv and readme.exists():  # the source tree's README
+    if args.docs is None and readme.exists():  # the source tree's README
         readme.write_text(readme_with_results(readme.read_text()))
         print(f"wrote the results table of {readme}")
     return 0

@@ -2,9 +2,10 @@
 
 The reference results are the paper's scenarios (both laws, tracking and convergence) on
 the realistic plant and on the bench plant (docs/bench.md), co-simulated through the FMUs,
-decimated to 10 ms and stored as CSV in the FMI cross-check format under
-``tests/reference/``. Regenerate them with ``python tests/reference/regenerate.py`` (a change
-to them needs a reason in the commit message).
+decimated to 10 ms and stored as CSV in the FMI cross-check format in
+``pneumo_fmu/fmi/reference/``, package data that the wheel installs, so ``pneumo-fmu
+validate`` finds them wherever it runs. Regenerate them with ``python -m
+pneumo_fmu.fmi.validation`` (a change to them needs a reason in the commit message).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ __all__ = [
     "REFERENCE_COLUMNS",
     "TOLERANCES",
     "default_reference_dir",
+    "check_reference_dir",
     "reference_file",
     "reference_result",
     "compare_with_reference",
@@ -57,9 +59,21 @@ CHATTERING = {"u_P": 0.1, "u_N": 0.1, "s1": 0.1, "s2": 0.1}
 
 
 def default_reference_dir():
-    """``tests/reference`` of the source tree (or of the current folder)."""
-    here = Path(__file__).resolve().parent.parent / "tests" / "reference"
-    return here if here.is_dir() else Path("tests") / "reference"
+    """The reference results shipped with the package: ``pneumo_fmu/fmi/reference/``."""
+    return Path(__file__).resolve().parent / "reference"
+
+
+def check_reference_dir(ref_dir):
+    """``ref_dir`` as a Path; ``FileNotFoundError`` naming it if it holds no reference result.
+
+    Raises before anything is built, in one line, instead of one "missing" problem per run.
+    """
+    ref_dir = Path(ref_dir)
+    if not ref_dir.is_dir():
+        raise FileNotFoundError(f"reference folder {ref_dir} does not exist")
+    if not any(ref_dir.glob("*.csv")):
+        raise FileNotFoundError(f"reference folder {ref_dir} holds no reference result (*.csv)")
+    return ref_dir
 
 
 def reference_file(ref_dir, law, scenario, plant="realistic"):
@@ -382,3 +396,19 @@ def validate_in_child(fmu_dir, ref_dir=None, echo=None, cases=None, fmi=2):
         cases.append(Case("process", "validate", [died]))
         return list(problems or []) + [died]
     return problems
+
+
+def _regenerate():
+    """Build the FMUs into a temporary folder and rewrite the reference results shipped."""
+    import tempfile
+
+    from .build import build_all
+
+    with tempfile.TemporaryDirectory() as tmp:
+        build_all(tmp)
+        for path in write_references(tmp, default_reference_dir()):
+            print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    _regenerate()

@@ -70,3 +70,15 @@ def test_the_licence_is_the_mit_licence_pyproject_declares():
     assert project["license"] == "MIT"
     assert text.startswith("MIT License\n")
     assert "Copyright (c) 2026 pneumo-fmu developers" in text
+
+
+def test_the_reference_results_ship_as_package_data():
+    from pneumo_fmu.fmi.validation import REFERENCE_PLANTS, REFERENCE_RUNS, default_reference_dir
+
+    tool = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    assert tool["package-data"]["pneumo_fmu.fmi"] == ["reference/*.csv"]
+    folder = default_reference_dir()
+    assert folder.parent == ROOT / "pneumo_fmu" / "fmi"
+    expected = {f"{law}_{scenario}_{plant}.csv" for law, scenario in REFERENCE_RUNS
+                for plant in REFERENCE_PLANTS}
+    assert {p.name for p in folder.glob("*.csv")} == expected

@@ -37,11 +37,12 @@ def test_the_comparison_catches_a_deviation(fmu_dir):
 
 
 @pytest.mark.slow
-def test_validate_command_exits_zero_on_a_fresh_build(fmu_dir, capsys, tmp_path):
+def test_validate_command_exits_zero_on_a_fresh_build(fmu_dir, capsys, tmp_path, monkeypatch):
     import importlib.util
 
     from lxml import etree
 
+    monkeypatch.chdir(tmp_path)  # anywhere: the reference results come with the package
     junit = tmp_path / "report" / "junit.xml"
     assert main(["validate", "--fmu-dir", str(fmu_dir), "--junit", str(junit)]) == 0
     out = capsys.readouterr().out
@@ -61,3 +62,16 @@ def test_validate_command_exits_zero_on_a_fresh_build(fmu_dir, capsys, tmp_path)
         assert len(skipped) == 4
     else:  # the second checker ran
         assert skipped == [] and out.count("fmutool -check") == 4
+
+
+@pytest.mark.parametrize("make", ["missing", "empty"])
+def test_a_reference_dir_without_results_is_refused_before_any_build(tmp_path, capsys, make):
+    ref = tmp_path / "ref"
+    if make == "empty":
+        ref.mkdir()
+    fmus = tmp_path / "fmus"
+    assert main(["validate", "--fmu-dir", str(fmus), "--reference-dir", str(ref)]) == 1
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1
+    assert err.startswith(f"pneumo-fmu: error: reference folder {ref} ")
+    assert not fmus.exists()  # nothing was built
