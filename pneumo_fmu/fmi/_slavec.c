@@ -208,7 +208,29 @@ static PyObject *get_names(Core *self, PyObject *list)
     Py_ssize_t n = PyList_Check(list) ? PyList_Size(list) : -1;
     PyObject *names = attrs && n >= 0 ? PyTuple_New(n) : NULL;
     for (Py_ssize_t i = 0; names != NULL && i < n; i++) {
-        PyObject *name = PyObject_GetItem(attrs, PyList_GetItem(list, i));
+        /* a value reference is unsigned: one that arrived negative (2^31 or more, as
+         * pythonfmu passes it) must not index from the end; the Python get_real refuses it */
+        PyObject *item = PyList_GetItem(list, i);
+        Py_ssize_t vr = PyLong_Check(item) ? PyLong_AsSsize_t(item) : 0;
+        if (vr == -1 && PyErr_Occurred()) { /* beyond Py_ssize_t: no cache, the getter */
+            Py_CLEAR(names);
+            break;
+        }
+        if (vr < 0) { /* the Python refusal, as an exception: never the cached getter */
+            PyObject *exc = PyObject_CallMethod(
+                self->slave, "_bad_reference", "sOsO", "fmi2GetReal", item, "Real", Py_False);
+            if (exc != NULL) {
+                PyObject *type = PyObject_Type(exc);
+                PyErr_SetObject(type, exc);
+                Py_DECREF(type);
+                Py_DECREF(exc);
+            }
+            Py_DECREF(names);
+            Py_XDECREF(attrs);
+            Py_XDECREF(cls);
+            return NULL;
+        }
+        PyObject *name = PyObject_GetItem(attrs, item);
         /* an instance attribute read from the dict: not one a class attribute shadows */
         if (name == NULL || !PyUnicode_Check(name) || PyObject_HasAttr(cls, name)) {
             Py_XDECREF(name);

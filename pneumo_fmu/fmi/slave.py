@@ -19,6 +19,10 @@ Facts about pythonfmu 0.7.0 relied on here (checked against its sources):
   wrapper drops its references to the Python slave but keeps using them, so the instance
   goes on answering; the master must not call it again (FMI 2.0 forbids it after fmi2Fatal)
   nor free it (fmi2FreeInstance would release those references a second time);
+- value references reach the getters and setters as C ints (``Py_BuildValue("i")``), so
+  the unsigned 2^31 to 2^32 - 1 arrive as -2^31 to -1: every value reference is checked to
+  be >= 0 before it indexes anything, and messages name the number the master passed
+  (:func:`unsigned_reference`);
 - the return value of ``set_real`` (and of every setter) is ignored, and ``do_step``
   returning False gives fmi2Discard with the instance alive; ``fmi2Reset`` makes a new
   Python slave object (so a reset instance starts again in the ``instantiated`` state).
@@ -51,7 +55,8 @@ try:  # the compiled do_step, get_real and set_real (optional: the methods below
 except ImportError:  # pragma: no cover - built without a C compiler
     _slavec = None
 
-__all__ = ["TableSlave", "attribute_name", "Fmi2Status", "MODES", "TIME_TOLERANCE"]
+__all__ = ["TableSlave", "attribute_name", "Fmi2Status", "MODES", "TIME_TOLERANCE",
+           "unsigned_reference"]
 
 _TYPES = {"Real": (Real, float), "Integer": (Integer, int)}
 
@@ -61,6 +66,17 @@ _INST, _INIT, _STEP, _TERM = MODES
 #: A communication point may differ from the previous one plus the previous step by this
 #: much, relative to max(1 s, |t|) [-]: rounding of t0 + k h against a running sum.
 TIME_TOLERANCE = 1e-9
+#: fmi2ValueReference and fmi3ValueReference are unsigned 32-bit integers; pythonfmu and
+#: pythonfmu3 hand them to Python as C ints, so 2^31 to 2^32 - 1 arrive as -2^31 to -1.
+_VR_SPAN = 2**32
+
+
+def unsigned_reference(vr):
+    """The value reference a master passed, from the signed int pythonfmu gives Python
+    (``-1`` -> 4294967295); anything else unchanged."""
+    if isinstance(vr, int) and not isinstance(vr, bool) and -_VR_SPAN // 2 <= vr < 0:
+        return vr + _VR_SPAN
+    return vr
 
 
 def attribute_name(name):
@@ -272,6 +288,7 @@ class TableSlave(Fmi2Slave):
     def _bad_reference(self, function, vr, kind, setting):
         """The exception for a value reference ``function`` cannot use (fmi2Fatal)."""
         name = type(self).__name__
+        vr = unsigned_reference(vr)  # the number the master passed, for the message
         if not (isinstance(vr, int) and 0 <= vr < len(self.VARIABLES)):
             return ValueError(f"{name}: {function}: no variable has value reference {vr!r} "
                               f"(valid: 0 to {len(self.VARIABLES) - 1})")
@@ -296,6 +313,10 @@ class TableSlave(Fmi2Slave):
             return list(self._getter(self))
         attrs = self._real_attrs
         try:
+            # a negative value reference (2^31 or more, as pythonfmu passes it) would index
+            # from the end
+            if min(vrs, default=0) < 0:
+                raise IndexError
             out = [getattr(self, attrs[vr]) for vr in vrs]
         except (IndexError, TypeError):
             for vr in vrs:
@@ -320,7 +341,7 @@ class TableSlave(Fmi2Slave):
         else:
             attrs = self._set_real_attrs
             try:
-                targets = [attrs[vr] for vr in vrs]
+                targets = [attrs[vr] for vr in vrs] if min(vrs, default=0) >= 0 else [None]
             except (IndexError, TypeError):
                 targets = [None]
             if None in targets or len(targets) != len(values):
@@ -345,6 +366,8 @@ class TableSlave(Fmi2Slave):
     def get_integer(self, vrs):
         attrs = self._int_attrs
         try:
+            if min(vrs, default=0) < 0:  # would index from the end
+                raise IndexError
             return [getattr(self, attrs[vr]) for vr in vrs]
         except (IndexError, TypeError):
             for vr in vrs:
