@@ -48,3 +48,11 @@ class PneumaticPlant(TableSlave):
 
     def restore_core(self, state):
         self.core.set_state(state)
+
+    def core_elapsed(self, core):
+        return core["time"]  # the plant's clock: the time integrated since the start
+
+    def state_outputs(self, core):
+        # the outputs update_outputs copies from the state: x[:5] and the measured signals
+        return dict(zip(self.OUTPUTS[:5], core["x"][:5], strict=True)) | dict(
+            zip(self.OUTPUTS[6:], core["measured"], strict=True))

@@ -52,3 +52,6 @@ class PneumaticServo(TableSlave):
 
     def restore_core(self, state):
         self.core.set_state(state)
+
+    def core_elapsed(self, core):
+        return core["k"] * TS  # the loop's clock: k controller periods since t = 0
