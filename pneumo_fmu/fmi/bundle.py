@@ -13,10 +13,13 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import importlib
 import importlib.machinery
 import re
 import shutil
 from pathlib import Path
+
+from .pythonfmu_import import package_digest
 
 __all__ = [
     "COMPILED_SUFFIXES",
@@ -29,6 +32,7 @@ __all__ = [
     "import_closure",
     "package_files",
     "rewrite_imports",
+    "runtime_packages",
     "slave_script",
     "stage_pythonfmu",
 ]
@@ -211,15 +215,26 @@ def package_files(script, source=None):
         yield PACKAGE_DIR / rel
 
 
+def runtime_packages(source=None):
+    """The pythonfmu packages an FMU runs on, which its builder bundles under their plain
+    names and its slave imports (:mod:`.pythonfmu_import`): ``pythonfmu``, and for the FMI 3.0
+    variant (a generated ``source``) ``pythonfmu3`` too."""
+    return ("pythonfmu",) if source is None else ("pythonfmu", "pythonfmu3")
+
+
 def content_hash(script, source=None):
-    """8-hex-digit hash of a slave script (or its generated ``source``) and of the library
-    files it bundles."""
+    """8-hex-digit hash of a slave script (or its generated ``source``), of the library
+    files it bundles and of the pythonfmu packages it runs on (:func:`runtime_packages`, as
+    installed here: the builder bundles these), so that FMUs of one hash run the same code."""
     h = hashlib.sha256()
     script = Path(script)
     text = script.read_bytes() if source is None else source.encode()
     h.update(script.name.encode() + b"\0" + text + b"\0")
     for f in package_files(script, source):
         h.update(f.relative_to(PACKAGE_DIR).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+    for name in runtime_packages(source):
+        folder = Path(importlib.import_module(name).__file__).parent
+        h.update(name.encode() + b"\0" + package_digest(folder).encode() + b"\0")
     return h.hexdigest()[:8]
 
 

@@ -2,7 +2,8 @@
 calling rules, complete FMU state.
 
 This module is bundled into each FMU with the rest of ``pneumo_fmu`` (under a name unique to
-the FMU and its content) and imports ``pythonfmu``, which the builder bundles too. It holds
+the FMU and its content) and imports the FMU's own copy of ``pythonfmu``, which the builder
+bundles too (:mod:`.pythonfmu_import`: not the copy another FMU loaded first). It holds
 the FMI-side mechanics once, so each slave in ``fmu_src/`` only says which library object it
 drives.
 
@@ -46,10 +47,15 @@ import sys
 import types
 from operator import attrgetter
 
-from pythonfmu import Fmi2Slave, Integer, Real
-from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
-
 from .pythonfmu_exit import register_in_python_host
+from .pythonfmu_import import own_package
+
+# the FMU's own pythonfmu, not one another FMU loaded first (pythonfmu_import)
+_pythonfmu = own_package("pythonfmu")
+Fmi2Slave, Integer, Real = _pythonfmu.Fmi2Slave, _pythonfmu.Integer, _pythonfmu.Real
+Fmi2Causality, Fmi2Initial, Fmi2Variability = (
+    _pythonfmu.enums.Fmi2Causality, _pythonfmu.enums.Fmi2Initial, _pythonfmu.enums.Fmi2Variability)
+Fmi2Status = _pythonfmu.enums.Fmi2Status
 
 try:  # the compiled do_step, get_real and set_real (optional: the methods below otherwise)
     from . import _slavec

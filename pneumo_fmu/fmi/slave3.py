@@ -5,7 +5,8 @@ in front and pythonfmu3's ``Fmi3Slave`` behind (``build`` generates the three-li
 so the FMI 2.0 calling rules, the bad-input handling and the FMU state of
 :class:`pneumo_fmu.fmi.slave.TableSlave` run unchanged: this module only maps the variable
 table onto FMI 3.0 types and renames the calls in the messages. It imports ``pythonfmu``'s
-pure-Python package too (``slave`` does), which the builder bundles next to ``pythonfmu3``.
+pure-Python package too (``slave`` does), which the builder bundles next to ``pythonfmu3``;
+both are the FMU's own copies (:mod:`.pythonfmu_import`).
 
 Facts about pythonfmu3 0.3.4 relied on here (checked against its sources, docs/fmi3.md):
 
@@ -28,13 +29,19 @@ from __future__ import annotations
 
 import re
 
-from pythonfmu3 import Enumeration, Float64, Fmi3Slave, Int64
-from pythonfmu3.enums import Fmi3Causality, Fmi3Initial, Fmi3Variability
-from pythonfmu3.fmi3slave import Fmi3SlaveBase
-from pythonfmu3.variable_types import EnumerationType
-
 from .interface import ENUMERATIONS
+from .pythonfmu_import import own_package
 from .slave import TableSlave, attribute_name
+
+# the FMU's own pythonfmu3, not one another FMU loaded first (pythonfmu_import)
+_pythonfmu3 = own_package("pythonfmu3")
+Enumeration, Float64, Fmi3Slave, Int64 = (
+    _pythonfmu3.Enumeration, _pythonfmu3.Float64, _pythonfmu3.Fmi3Slave, _pythonfmu3.Int64)
+Fmi3Causality, Fmi3Initial, Fmi3Variability = (
+    _pythonfmu3.enums.Fmi3Causality, _pythonfmu3.enums.Fmi3Initial,
+    _pythonfmu3.enums.Fmi3Variability)
+Fmi3SlaveBase = _pythonfmu3.fmi3slave.Fmi3SlaveBase
+EnumerationType = _pythonfmu3.variable_types.EnumerationType
 
 __all__ = ["Fmi3Slave", "Fmi3Table", "fmi3_message", "enumeration_type_name"]
 
