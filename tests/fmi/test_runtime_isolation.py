@@ -118,6 +118,7 @@ def _plant_y(path, fmi):
         return inst.get(["y"])[0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fmi", [2, 3])
 def test_the_plant_runs_on_its_own_pythonfmu_after_a_foreign_one(foreign_fmu, fmu_dir,
                                                                   fmi3_root, fmi):
