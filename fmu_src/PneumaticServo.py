@@ -8,6 +8,7 @@ For tools that import one FMU at a time. Gauss-Seidel order at the controller pe
 from pneumo_fmu.fmi.interface import DEFAULT_EXPERIMENTS, SERVO_VARIABLES, servo_config
 from pneumo_fmu.fmi.servo import ClosedLoop
 from pneumo_fmu.fmi.slave import TableSlave
+from pneumo_fmu.model.plant import DT_MAX
 
 TS = DEFAULT_EXPERIMENTS["PneumaticServo"]["stepSize"]
 
@@ -33,6 +34,9 @@ class PneumaticServo(TableSlave):
         return ClosedLoop(servo_config(params), n_stop)
 
     def step(self, current_time, step_size):
+        if step_size > DT_MAX:  # the plant's own cap on one step: a bounded doStep
+            raise ValueError(f"communication step size {step_size!r} s is longer than "
+                             f"{DT_MAX:g} s: split it into shorter steps")
         n = round(step_size / TS)
         if n < 1 or abs(n * TS - step_size) > 1e-9 * TS:
             raise ValueError(f"communication step size {step_size!r} s must be a whole number "

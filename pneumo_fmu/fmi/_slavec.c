@@ -36,7 +36,7 @@ static void replace(PyObject **slot, PyObject *value)
 static Py_ssize_t served;
 
 /* interned attribute names, made once at import */
-static PyObject *s_mode, *s_failure, *s_t_next, *s_check_inputs, *s_retune_pending,
+static PyObject *s_mode, *s_failure, *s_t_next, *s_t_stop_limit, *s_check_inputs, *s_retune_pending,
     *s_get_vrs, *s_getter, *s_set_vrs, *s_set_attrs, *s_set_retunes,
     *s_good_outputs, *s_core, *s_step, *s_x, *s_acceleration, *s_measured, *s_outputs,
     *s_bench, *s_u_max, *s_step_failed, *s_step_interrupted, *s_finish_step, *s_do_step,
@@ -505,9 +505,10 @@ static PyObject *core_do_step(Core *self, PyObject *const *args, Py_ssize_t narg
     /* the conditions of the Python do_step's one test, and of its two flags */
     double t = PyFloat_AsDouble(current_time), h = PyFloat_AsDouble(step_size);
     PyObject *mode = attr(self, s_mode), *failure = attr(self, s_failure);
-    PyObject *t_next = attr(self, s_t_next);
+    PyObject *t_next = attr(self, s_t_next), *t_stop = attr(self, s_t_stop_limit);
     if (mode == NULL || failure != Py_None || t_next == NULL || !PyFloat_CheckExact(t_next)
-            || !(0.0 < h && h < INFINITY))
+            || t_stop == NULL || !PyFloat_CheckExact(t_stop)
+            || !(0.0 < h && h < INFINITY) || !(t + h <= PyFloat_AsDouble(t_stop)))
         goto python;
     int same = PyObject_RichCompareBool(mode, self->step_mode, Py_EQ);
     if (same < 0)
@@ -632,6 +633,7 @@ PyMODINIT_FUNC PyInit__slavec(void)
 {
     struct { PyObject **target; const char *name; } names[] = {
         {&s_mode, "mode"}, {&s_failure, "_failure"}, {&s_t_next, "_t_next"},
+        {&s_t_stop_limit, "_t_stop_limit"},
         {&s_check_inputs, "_check_inputs"}, {&s_retune_pending, "_retune_pending"},
         {&s_get_vrs, "_get_vrs"}, {&s_getter, "_getter"}, {&s_set_vrs, "_set_vrs"},
         {&s_set_attrs, "_set_attrs"}, {&s_set_retunes, "_set_retunes"},

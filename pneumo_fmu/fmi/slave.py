@@ -226,6 +226,9 @@ class TableSlave(Fmi2Slave):
         #: why doSteps are refused until a state is restored (a non-finite result), or None
         self._failure = None
         self._t_next = None
+        #: no doStep may end past this time: the stop time of fmi2SetupExperiment plus the
+        #: time tolerance (infinite while no stop time is defined)
+        self._t_stop_limit = math.inf
         self._set_mode(_INST)
         self._fast = self._bind_fast()
 
@@ -451,7 +454,14 @@ class TableSlave(Fmi2Slave):
         if not math.isfinite(start_time):
             raise ValueError(f"{type(self).__name__}: fmi2SetupExperiment: start time "
                              f"{start_time!r} s is not finite")
+        if stop_time is not None and not start_time <= stop_time < math.inf:
+            raise ValueError(f"{type(self).__name__}: fmi2SetupExperiment: stop time "
+                             f"{stop_time!r} s must be finite and at least the start time "
+                             f"{start_time!r} s")
         self.start_time = float(start_time)
+        self.stop_time = None if stop_time is None else float(stop_time)
+        self._t_stop_limit = (math.inf if stop_time is None
+                              else stop_time + TIME_TOLERANCE * max(1.0, abs(stop_time)))
 
     def enter_initialization_mode(self):
         if self.mode != _INST:
@@ -507,7 +517,8 @@ class TableSlave(Fmi2Slave):
         expected = self._t_next
         if (self.mode != _STEP or self._failure is not None
                 or not 0.0 < step_size < math.inf  # NaN too
-                or not abs(current_time - expected) <= TIME_TOLERANCE * max(1.0, abs(expected))):
+                or not abs(current_time - expected) <= TIME_TOLERANCE * max(1.0, abs(expected))
+                or not current_time + step_size <= self._t_stop_limit):
             return self._refuse_step(current_time, step_size)  # one test on the usual path
         if self._check_inputs:
             for var, attr in self._inputs:
@@ -570,8 +581,13 @@ class TableSlave(Fmi2Slave):
         if not (math.isfinite(step_size) and step_size > 0.0):
             return self._discard(f"communication step size {step_size!r} s must be finite "
                                  "and > 0")
-        return self._discard(f"communication point t = {current_time!r} s is not the "
-                             f"previous one plus its step, {self._t_next!r} s; step refused")
+        expected = self._t_next
+        if not abs(current_time - expected) <= TIME_TOLERANCE * max(1.0, abs(expected)):
+            return self._discard(f"communication point t = {current_time!r} s is not the "
+                                 f"previous one plus its step, {expected!r} s; step refused")
+        return self._discard(f"doStep from t = {current_time!r} s by {step_size!r} s ends "
+                             f"past the stop time {self.stop_time!r} s of "
+                             "fmi2SetupExperiment; step refused, state kept")
 
     def _restore_outputs(self):
         """Put back the outputs of the last good step (or of the initialisation)."""
