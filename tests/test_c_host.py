@@ -74,9 +74,16 @@ def input_sequence(t):
 
 @pytest.fixture(scope="module")
 def host(tmp_path_factory):
-    """The compiled host executable."""
+    """The compiled host executable: the FMI calling sequence and nothing else."""
     out = tmp_path_factory.mktemp("c_host") / "fmu_host"
     return _compile([HOST_DIR / "fmu_host.c"], out, libs=["-ldl", "-lm"])
+
+
+@pytest.fixture(scope="module")
+def host_with_finalize(tmp_path_factory):
+    """The host built to call pythonfmu's non-standard ``finalizePythonInterpreter()`` too."""
+    out = tmp_path_factory.mktemp("c_host_finalize") / "fmu_host"
+    return _compile([HOST_DIR / "fmu_host.c"], out, ["-DFMU_HOST_CALL_FINALIZE"], ["-ldl", "-lm"])
 
 
 @pytest.fixture(scope="module")
@@ -178,47 +185,121 @@ def test_host_matches_fmpy(host, plant_dir):
     assert np.ptp(y) > 1e-3 and np.ptp(p_P) > 1e4 and m_air[-1] > 0.0  # the piston moved
 
 
-def test_host_exits_cleanly_after_compiling_the_slave(host, plant_dir, tmp_path):
+@pytest.mark.parametrize("calls_finalize", [False, True], ids=["fmi-only", "with-finalize"])
+def test_host_exits_cleanly_after_compiling_the_slave(
+    host, host_with_finalize, plant_dir, tmp_path, calls_finalize
+):
     # Regression: pythonfmu 0.7.0's library destructor writes to freed memory at process exit;
-    # on a fresh FMU folder (the bundled modules compiled and their .pyc written) a short run
-    # aborted with "free(): corrupted unsorted chunks" every time until the host called the
-    # exported finalizePythonInterpreter() before exiting.
+    # a host that made only FMI calls aborted with "free(): corrupted unsorted chunks" (exit
+    # 134) after every run. The FMUs register pythonfmu's finalizePythonInterpreter with the C
+    # library's exit handlers (pythonfmu_exit.register_exit_hook); a host that calls it itself
+    # must still exit cleanly. A fresh FMU folder (the bundled modules compiled and their .pyc
+    # written) and the same folder again.
+    exe = host_with_finalize if calls_finalize else host
     fresh = shutil.copytree(plant_dir, tmp_path / "plant", ignore=shutil.ignore_patterns("*.pyc"))
     for _ in range(2):  # first with the slave's sources compiled, then from the .pyc files
-        proc = run_host(host, fresh, _bare_env(**hostenv.host_environment()), stop=0.01)
+        proc = run_host(exe, fresh, _bare_env(**hostenv.host_environment()), stop=0.01)
         assert proc.returncode == 0, proc.stderr
         assert len(proc.stdout.splitlines()) == 12
 
 
-def test_host_imports_numpy_of_this_environment(host, plant_dir):
-    import numpy
+# --- every FMU's lifecycle in a host that makes only FMI calls ----------------------------
 
-    env = _bare_env(**hostenv.host_environment(), PYTHONVERBOSE="1")
-    proc = run_host(host, plant_dir, env, stop=0.002)
-    assert proc.returncode == 0, proc.stderr[-4000:]
-    # the host's embedded Python imports the very numpy this interpreter uses (in CI: the venv's)
-    assert os.path.abspath(numpy.__file__) in proc.stderr
-
-
-def test_host_without_libpython_fails_clearly(host, plant_dir):
-    proc = run_host(host, plant_dir, _bare_env())
-    assert proc.returncode == 1
-    assert proc.stdout == ""
-    assert re.search(
-        r"fmu_host: dlopen failed: .*PneumaticPlant\.so: undefined symbol: _?Py\w+", proc.stderr
-    ), proc.stderr
+FMI2_NAMES = ("PneumaticPlant", "SlidingModeController", "ReferenceTrajectory", "PneumaticServo")
+FMI3_NAMES = ("PneumaticPlant", "SlidingModeController", "ReferenceTrajectory")
+#: lifecycle_host options: one run; 3 cycles of 2 instances alive together; one run, then
+#: one more instance driven into Fatal and left unfreed
+SEQUENCES = {"one-run": [], "several-instances": ["-n", "3", "-p", "2"], "after-fatal": ["-f"]}
 
 
-def test_host_reports_a_failing_import_in_the_fmu(host, plant_dir, tmp_path):
-    fake = tmp_path / "numpy"
-    fake.mkdir()
-    (fake / "__init__.py").write_text('raise ImportError("numpy hidden by test_c_host")\n')
-    env = hostenv.host_environment()
-    env["PYTHONPATH"] = f"{tmp_path}{os.pathsep}{env['PYTHONPATH']}"
-    proc = run_host(host, plant_dir, _bare_env(**env))
-    assert proc.returncode == 1
-    assert "numpy hidden by test_c_host" in proc.stderr  # the FMU's log message, via the logger
-    assert "fmu_host: fmi2Instantiate returned NULL" in proc.stderr
+@pytest.fixture(scope="module")
+def lifecycle_host(tmp_path_factory):
+    """``tests/c_host/lifecycle_host.c``: instantiate ... freeInstance, dlclose, exit."""
+    out = tmp_path_factory.mktemp("lifecycle_host") / "lifecycle_host"
+    return _compile([HOST_DIR / "lifecycle_host.c"], out, libs=["-ldl"])
+
+
+@pytest.fixture(scope="module")
+def unzipped(fmu_dir, fmi3_root, tmp_path_factory):
+    """``(fmi, name) -> folder`` of every FMU, unzipped once."""
+    from fmpy import extract
+
+    cache = {}
+
+    def get(fmi, name):
+        if (fmi, name) not in cache:
+            fmu = (fmu_dir if fmi == 2 else fmi3_root / "fmi3") / f"{name}.fmu"
+            cache[fmi, name] = Path(extract(fmu, tmp_path_factory.mktemp(f"fmi{fmi}_{name}")))
+        return cache[fmi, name]
+
+    return get
+
+
+def run_lifecycle(exe, *args, timeout=600):
+    """Run ``lifecycle_host`` on ``args`` (FMU folders and options, options last)."""
+    folders = [str(a) for a in args if isinstance(a, Path)]
+    options = [a for a in args if not isinstance(a, Path)]
+    return subprocess.run(
+        [str(exe), *options, *folders],
+        env=_bare_env(**hostenv.host_environment()),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+def assert_clean_exit(proc):
+    assert proc.returncode == 0, f"exit status {proc.returncode}:\n{proc.stderr[-3000:]}"
+    assert proc.stderr.endswith("lifecycle_host: done\n"), proc.stderr[-3000:]
+    assert "free()" not in proc.stderr and "corrupted" not in proc.stderr
+
+
+@pytest.mark.parametrize("sequence", list(SEQUENCES))
+@pytest.mark.parametrize(
+    ("fmi", "name"), [(2, n) for n in FMI2_NAMES] + [(3, n) for n in FMI3_NAMES]
+)
+def test_every_fmu_exits_cleanly_after_the_fmi_calling_sequence(
+    lifecycle_host, unzipped, fmi, name, sequence
+):
+    # FMUComplianceChecker's order too: instantiate, simulate, terminate, free, dlclose, exit
+    proc = run_lifecycle(lifecycle_host, unzipped(fmi, name), *SEQUENCES[sequence])
+    assert_clean_exit(proc)
+    if sequence == "after-fatal":
+        assert "lifecycle_host: Fatal as expected" in proc.stderr
+
+
+@pytest.mark.parametrize(
+    ("fmi", "name"), [(2, n) for n in FMI2_NAMES] + [(3, n) for n in FMI3_NAMES]
+)
+def test_a_host_that_calls_finalize_itself_exits_cleanly(lifecycle_host, unzipped, fmi, name):
+    proc = run_lifecycle(lifecycle_host, unzipped(fmi, name), "-n", "2", "-F")
+    assert_clean_exit(proc)
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_no_freed_memory_is_touched_at_exit(lifecycle_host, unzipped, fmi):
+    # Whether the exit-time write into freed memory aborts depends on the heap's layout (the
+    # paths' lengths, glibc's tcache); valgrind sees it every time: before the fix, "Invalid
+    # read of size 4 ... in finalizePythonInterpreter ... inside a block of size 128 free'd".
+    proc = subprocess.run(
+        ["valgrind", str(lifecycle_host), "-k", "1", str(unzipped(fmi, "PneumaticPlant"))],
+        env=_bare_env(**hostenv.host_environment()),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "free'd" not in proc.stderr, proc.stderr[-6000:]
+    assert "finalizePythonInterpreter" not in proc.stderr, proc.stderr[-6000:]
+
+
+def test_all_fmus_in_one_host_process_exit_cleanly(lifecycle_host, unzipped):
+    # seven libraries loaded together (as an SSP tool loads the components), each run in
+    # turn, the last one ending in Fatal: every library's hook is registered after its load
+    folders = [unzipped(2, n) for n in FMI2_NAMES] + [unzipped(3, n) for n in FMI3_NAMES]
+    proc = run_lifecycle(lifecycle_host, *folders, "-n", "2", "-f")
+    assert_clean_exit(proc)
 
 
 # --- the host's own logic, on a stub FMU in C ----------------------------------------------

@@ -44,7 +44,7 @@ from operator import attrgetter
 from pythonfmu import Fmi2Slave, Integer, Real
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 
-from .pythonfmu_exit import register_in_python_host
+from .pythonfmu_exit import register_exit_hook
 
 try:  # the compiled do_step, get_real and set_real (optional: the methods below otherwise)
     from . import _slavec
@@ -162,7 +162,7 @@ class TableSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        register_in_python_host()  # a clean exit of a Python host (pythonfmu_exit)
+        register_exit_hook()  # a clean exit of any host (pythonfmu_exit)
         self.core = None
         self._params_key = None
         #: warnings already given once (e.g. an input saturated), part of the FMU state

@@ -16,8 +16,11 @@
  *     for k = 0 .. N (N = STOP_TIME / STEP, t_k = k * STEP):
  *         setReal(u_P, u_N) = u(t_k);  getReal(y, v, p_P, p_N, m_air);  print one CSV row;
  *         doStep(t_k, STEP)  (except after the last row)
- *     terminate, freeInstance, finalizePythonInterpreter if the library exports it (a
- *     pythonfmu 0.7.0 workaround, see shut_down_pythonfmu), dlclose.
+ *     terminate, freeInstance, dlclose, return from main: the FMI calling sequence and
+ *     nothing else.  Built with -DFMU_HOST_CALL_FINALIZE it also calls the library's
+ *     finalizePythonInterpreter() before dlclose, if the library exports it (see
+ *     shut_down_pythonfmu): a non-standard call some hosts make; the FMUs exit cleanly
+ *     either way.
  *
  * The input sequence is fixed here (volts):
  *
@@ -414,16 +417,18 @@ static int resolve_all(void *lib, const char *so_path, Fmi2Functions *f)
     return 0;
 }
 
-/* pythonfmu 0.7.0 workaround.  Its Linux binary keeps the embedded interpreter in a global
-   std::shared_ptr and also resets that pointer from an __attribute__((destructor)) function,
-   finalizePythonInterpreter().  The library cannot be unloaded (dlclose leaves it mapped), so
-   both run at process exit, the C++ static destructor first: the ELF destructor then writes
-   to the freed control block (valgrind: "Invalid read ... in finalizePythonInterpreter,
-   inside a block free'd by __run_exit_handlers"), and the corrupted heap can abort the host
-   after the run, e.g. "free(): corrupted unsorted chunks" in libgfortran's exit handler.
-   Calling the exported finalizePythonInterpreter() once every instance is freed releases the
-   interpreter (Py_Finalize) while the pointer is alive; the exit-time calls then find it empty.
-   Other FMUs do not export the symbol and are unaffected. */
+/* pythonfmu's non-standard hook, for -DFMU_HOST_CALL_FINALIZE.  pythonfmu 0.7.0's Linux
+   binary keeps the embedded interpreter in a global std::shared_ptr and also resets that
+   pointer from an __attribute__((destructor)) function, finalizePythonInterpreter().  The
+   library cannot be unloaded (dlclose leaves it mapped), so both run at process exit, the C++
+   static destructor first: the ELF destructor then writes to the freed control block
+   (valgrind: "Invalid read ... in finalizePythonInterpreter, inside a block free'd by
+   __run_exit_handlers"), which could abort a host after the run ("free(): corrupted unsorted
+   chunks").  This project's FMUs register the hook with the C library's exit handlers
+   themselves (pneumo_fmu.fmi.pythonfmu_exit), so a host needs no call outside FMI; a host
+   that calls the exported finalizePythonInterpreter() once every instance is freed, as this
+   build does, exits cleanly too.  Other FMUs do not export the symbol. */
+#ifdef FMU_HOST_CALL_FINALIZE
 static void shut_down_pythonfmu(void *lib)
 {
     void (*finalize)(void);
@@ -433,6 +438,7 @@ static void shut_down_pythonfmu(void *lib)
     memcpy(&finalize, &sym, sizeof finalize);
     finalize();
 }
+#endif
 
 /* pythonfmu passes fully formatted messages (which may contain '%'), so the message is
    printed verbatim rather than used as a printf format. */
@@ -603,8 +609,10 @@ fmi_failed:
 cleanup:
     if (c != NULL && !fatal)
         fmi.FreeInstance(c);
+#ifdef FMU_HOST_CALL_FINALIZE
     if (lib != NULL)
         shut_down_pythonfmu(lib);
+#endif
     if (lib != NULL && dlclose(lib) != 0) {
         fail("dlclose failed: %s", dlerror());
         rc = 1;
