@@ -302,6 +302,27 @@ def test_all_fmus_in_one_host_process_exit_cleanly(lifecycle_host, unzipped):
     assert_clean_exit(proc)
 
 
+# --- memory over instantiate/free cycles ---------------------------------------------------
+
+
+def rss_growth_per_cycle(exe, fmu, cycles=400, warm_up=100):
+    """KiB of resident memory per instantiate/free cycle after ``warm_up`` cycles."""
+    proc = run_lifecycle(exe, fmu, "-n", str(cycles), "-k", "1", "-m", str(warm_up))
+    assert_clean_exit(proc)
+    rss = {int(n): int(kib) for _, n, kib in (line.split() for line in proc.stdout.splitlines())}
+    return (rss[cycles - 1] - rss[warm_up]) / (cycles - 1 - warm_up)
+
+
+@pytest.mark.parametrize("name", FMI2_NAMES)
+def test_memory_per_instantiate_and_free_is_bounded(lifecycle_host, unzipped, name):
+    # pythonfmu's wrapper runs the slave script again at each instantiate and keeps the class
+    # it defines alive (an unreleased list of its MRO): 7.6 to 12.9 KiB per cycle over 2,000
+    # cycles. With the script keeping the class of the import (keep_loaded_class): 0.9 to
+    # 2.0 KiB, the wrapper's own leftovers (docs/other-tools.md).
+    growth = rss_growth_per_cycle(lifecycle_host, unzipped(2, name))
+    assert growth < 4.0, f"{name}: {growth:.2f} KiB per instantiate/free cycle"
+
+
 # --- the host's own logic, on a stub FMU in C ----------------------------------------------
 
 STUB_XML = """<?xml version="1.0" encoding="UTF-8"?>
