@@ -323,6 +323,37 @@ def test_memory_per_instantiate_and_free_is_bounded(lifecycle_host, unzipped, na
     assert growth < 4.0, f"{name}: {growth:.2f} KiB per instantiate/free cycle"
 
 
+def test_instantiate_and_free_keep_one_slave_class_and_one_path_entry(plant_dir):
+    # in this process (a Python host, the same wrapper): after the first cycle, no new class,
+    # the module dict's reference count constant (the wrapper releases one it never took:
+    # keep_loaded_class takes it), and the resources folder on sys.path once
+    import gc
+
+    from fmpy import read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(plant_dir))
+    module_name = (plant_dir / "resources" / "slavemodule.txt").read_text().strip()
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(plant_dir),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="cycles")
+
+    def cycle():
+        fmu.instantiate()
+        fmu.freeInstance()
+        gc.collect()
+        classes = [o for o in gc.get_objects()
+                   if isinstance(o, type) and o.__module__ == module_name]
+        resources = str(plant_dir / "resources")
+        return len(classes), sys.getrefcount(vars(sys.modules[module_name])), \
+            sys.path.count(resources)
+
+    cycle()
+    first = cycle()
+    for _ in range(10):
+        assert cycle() == first
+    assert first[0] == 1 and first[2] == 1, first
+
+
 # --- the host's own logic, on a stub FMU in C ----------------------------------------------
 
 STUB_XML = """<?xml version="1.0" encoding="UTF-8"?>
