@@ -1,10 +1,10 @@
 """The exit of a process that loaded pythonfmu 0.7.0 FMUs (Linux), made safe in any host.
 
 Standard library only: this module is bundled into every FMU, whose slave calls
-:func:`register_exit_hook` when it is instantiated, so that any host that does only the FMI
-calling sequence and exits (fmpy's ``simulate_fmu``, a C importer, FMUComplianceChecker,
-OMSimulator) exits with status 0; the master registers :func:`finalize_pythonfmu_libraries`
-itself.
+:func:`register_exit_hook` when it is instantiated, so that a host that does only the FMI
+calling sequence and then exits (a C importer, fmpy's ``simulate_fmu``) exits with status 0;
+the master registers :func:`finalize_pythonfmu_libraries` itself. Every slave script ends
+with :func:`keep_loaded_class`, which undoes what the wrapper leaks at each instantiate.
 
 pythonfmu 0.7.0's library (the FMI 2 one and pythonfmu3's FMI 3 one alike) keeps its
 interpreter state in a global ``std::shared_ptr`` whose C++ static destructor is registered
@@ -37,8 +37,6 @@ __all__ = [
 ]
 
 _REGISTERED = []
-#: addresses of the ``finalizePythonInterpreter`` functions registered with ``__cxa_atexit``
-_C_HOOKS = set()
 #: the mapped files already looked at by :func:`register_exit_hook`
 _SEEN = set()
 
@@ -106,12 +104,14 @@ def register_exit_hook():
     Called by every slave when it is instantiated. In a Python host,
     :func:`register_in_python_host`. In any other host (the interpreter is pythonfmu's own:
     ``sys.orig_argv`` is empty), the ``finalizePythonInterpreter`` of every pythonfmu library
-    loaded so far is registered once with the C library's ``__cxa_atexit``, after that
-    library's static destructor, so it runs before it: it finalises the interpreter
-    (pythonfmu's worker thread runs ``Py_Finalize``) while the state is alive. The library is
-    reopened with ``RTLD_NODELETE``, so the function stays mapped until the handler runs even
-    if pythonfmu ever becomes unloadable. No Python code runs at exit. A failure to register
-    is left silent: the run itself is not affected.
+    loaded so far is registered with the C library's ``__cxa_atexit``, once per library and
+    copy of this module (each FMU bundles one; a second call finds the state empty and does
+    nothing). The library registered its static destructor when it was loaded, earlier, so
+    the hook runs before it: it finalises the interpreter (pythonfmu's worker thread runs
+    ``Py_Finalize``) while the state is alive. The library is reopened with
+    ``RTLD_NODELETE``, so the function stays mapped until the handler runs even if pythonfmu
+    ever becomes unloadable. No Python code runs at exit. A failure to register is left
+    silent: the run itself is not affected.
     """
     if not sys.platform.startswith("linux"):
         return
@@ -132,10 +132,9 @@ def register_exit_hook():
     cxa_atexit.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
     cxa_atexit.restype = ctypes.c_int
     for _, hook in hooks:
-        address = ctypes.cast(hook, ctypes.c_void_p).value
-        # void (*)(void) called with one ignored argument, as atexit itself does on glibc
-        if cxa_atexit(address, None, None) == 0:
-            _C_HOOKS.add(address)
+        # a void (*)(void) given one argument it ignores; no DSO handle: run at process exit
+        # (glibc's atexit is this call with the caller's handle)
+        cxa_atexit(ctypes.cast(hook, ctypes.c_void_p).value, None, None)
 
 
 def register_in_python_host():
