@@ -316,7 +316,7 @@ def rss_growth_per_cycle(exe, fmu, cycles=400, warm_up=100):
 @pytest.mark.parametrize("name", FMI2_NAMES)
 def test_memory_per_instantiate_and_free_is_bounded(lifecycle_host, unzipped, name):
     # pythonfmu's wrapper runs the slave script again at each instantiate and keeps the class
-    # it defines alive (an unreleased list of its MRO): 7.6 to 12.9 KiB per cycle over 2,000
+    # it defines alive (an unreleased list of its MRO): 7.6 to 13.2 KiB per cycle over 2,000
     # cycles. With the script keeping the class of the import (keep_loaded_class): 0.9 to
     # 2.0 KiB, the wrapper's own leftovers (docs/other-tools.md).
     growth = rss_growth_per_cycle(lifecycle_host, unzipped(2, name))
