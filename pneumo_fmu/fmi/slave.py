@@ -47,7 +47,7 @@ import sys
 import types
 from operator import attrgetter
 
-from .pythonfmu_exit import register_in_python_host
+from .pythonfmu_exit import register_exit_hook
 from .pythonfmu_import import own_package
 
 # the FMU's own pythonfmu, not one another FMU loaded first (pythonfmu_import)
@@ -198,7 +198,7 @@ class TableSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        register_in_python_host()  # a clean exit of a Python host (pythonfmu_exit)
+        register_exit_hook()  # a clean exit of any host (pythonfmu_exit)
         self.core = None
         self._params_key = None
         #: warnings already given once (e.g. an input saturated), part of the FMU state
