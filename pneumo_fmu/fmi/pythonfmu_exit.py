@@ -3,8 +3,7 @@
 Standard library only: this module is bundled into every FMU, whose slave calls
 :func:`register_exit_hook` when it is instantiated, so that a host that does only the FMI
 calling sequence and then exits (a C importer, fmpy's ``simulate_fmu``) exits with status 0;
-the master registers :func:`finalize_pythonfmu_libraries` itself. Every slave script ends
-with :func:`keep_loaded_class`, which undoes what the wrapper leaks at each instantiate.
+the master registers :func:`finalize_pythonfmu_libraries` itself.
 
 pythonfmu 0.7.0's library (the FMI 2 one and pythonfmu3's FMI 3 one alike) keeps its
 interpreter state in a global ``std::shared_ptr`` whose C++ static destructor is registered
@@ -29,12 +28,7 @@ import ctypes
 import os
 import sys
 
-__all__ = [
-    "finalize_pythonfmu_libraries",
-    "keep_loaded_class",
-    "register_exit_hook",
-    "register_in_python_host",
-]
+__all__ = ["finalize_pythonfmu_libraries", "register_exit_hook", "register_in_python_host"]
 
 _REGISTERED = []
 #: the mapped files already looked at by :func:`register_exit_hook`
@@ -149,39 +143,3 @@ def register_in_python_host():
         return
     atexit.register(finalize_pythonfmu_libraries)
     _REGISTERED.append(True)
-
-
-def keep_loaded_class(name, module_globals, namespace):
-    """Undo what pythonfmu 0.7.0's wrapper leaves behind when it runs a slave script again.
-
-    At every ``fmi2Instantiate`` the wrapper inserts the resources folder at the front of
-    ``sys.path`` again and executes the slave script again, with the module's globals and a
-    fresh dict of locals; it looks for the slave class among the classes of that dict, takes
-    the class of that name from the module, and then keeps, unreleased, a list of the MRO of
-    every class in the dict, and releases one reference to the module's dict that it never
-    took. The class the script has just defined again, with its functions, stays alive through
-    that list: about 10 KiB per instantiate and free. Called at the end of every slave script
-    (:func:`pneumo_fmu.fmi.bundle.slave_script` appends the call), this leaves in the dict only
-    the module's own class, so nothing new is kept and the fresh class is garbage; takes the
-    one reference the wrapper will release; and drops the repeated ``sys.path`` entry. At the
-    import itself (``namespace is module_globals``) it does nothing.
-
-    Parameters
-    ----------
-    name : str
-        The slave class's name in the script.
-    module_globals : dict
-        The script's ``globals()``: the slave module's dict.
-    namespace : dict
-        The script's ``locals()``.
-    """
-    if namespace is module_globals or name not in module_globals:
-        return
-    namespace.clear()
-    namespace[name] = module_globals[name]
-    incref = ctypes.pythonapi.Py_IncRef
-    incref.argtypes, incref.restype = [ctypes.py_object], None
-    incref(module_globals)
-    if sys.path:
-        first = sys.path[0]
-        sys.path[1:] = [p for p in sys.path[1:] if p != first]

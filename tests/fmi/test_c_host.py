@@ -304,58 +304,6 @@ def test_all_fmus_in_one_host_process_exit_cleanly(lifecycle_host, unzipped):
     assert_clean_exit(proc)
 
 
-# --- memory over instantiate/free cycles ---------------------------------------------------
-
-
-def rss_growth_per_cycle(exe, fmu, cycles=400, warm_up=100):
-    """KiB of resident memory per instantiate/free cycle after ``warm_up`` cycles."""
-    proc = run_lifecycle(exe, fmu, "-n", str(cycles), "-k", "1", "-m", str(warm_up))
-    assert_clean_exit(proc)
-    rss = {int(n): int(kib) for _, n, kib in (line.split() for line in proc.stdout.splitlines())}
-    return (rss[cycles - 1] - rss[warm_up]) / (cycles - 1 - warm_up)
-
-
-@pytest.mark.parametrize("name", FMI2_NAMES)
-def test_memory_per_instantiate_and_free_is_bounded(lifecycle_host, unzipped, name):
-    # pythonfmu's wrapper runs the slave script again at each instantiate and keeps the class
-    # it defines alive (an unreleased list of its MRO): 7.6 to 13.2 KiB per cycle over 2,000
-    # cycles. With the script keeping the class of the import (keep_loaded_class): 0.9 to
-    # 2.0 KiB, the wrapper's own leftovers (docs/other-tools.md).
-    growth = rss_growth_per_cycle(lifecycle_host, unzipped(2, name))
-    assert growth < 4.0, f"{name}: {growth:.2f} KiB per instantiate/free cycle"
-
-
-def test_instantiate_and_free_keep_one_slave_class_and_one_path_entry(plant_dir):
-    # in this process (a Python host, the same wrapper): after the first cycle, no new class,
-    # the module dict's reference count constant (the wrapper releases one it never took:
-    # keep_loaded_class takes it), and the resources folder on sys.path once
-    import gc
-
-    from fmpy import read_model_description
-    from fmpy.fmi2 import FMU2Slave
-
-    md = read_model_description(str(plant_dir))
-    module_name = (plant_dir / "resources" / "slavemodule.txt").read_text().strip()
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(plant_dir),
-                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="cycles")
-
-    def cycle():
-        fmu.instantiate()
-        fmu.freeInstance()
-        gc.collect()
-        classes = [o for o in gc.get_objects()
-                   if isinstance(o, type) and o.__module__ == module_name]
-        resources = str(plant_dir / "resources")
-        return len(classes), sys.getrefcount(vars(sys.modules[module_name])), \
-            sys.path.count(resources)
-
-    cycle()
-    first = cycle()
-    for _ in range(10):
-        assert cycle() == first
-    assert first[0] == 1 and first[2] == 1, first
-
-
 # --- the host's own logic, on a stub FMU in C ----------------------------------------------
 
 STUB_XML = """<?xml version="1.0" encoding="UTF-8"?>
