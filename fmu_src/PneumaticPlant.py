@@ -3,8 +3,9 @@
 Inputs u_P, u_N [V]; outputs the true states, the measured signals and the air drawn.
 """
 
-from pneumo_fmu.fmi.interface import PLANT_VARIABLES, build_plant
+from pneumo_fmu.fmi.parameters import build_plant
 from pneumo_fmu.fmi.slave import TableSlave
+from pneumo_fmu.fmi.variables import PLANT_VARIABLES
 
 # the bench plant is imported when the slave loads, not when a bench run first needs it: an
 # FMU loaded a second time in one process (same content hash, same bundled package name)

@@ -5,9 +5,10 @@ For tools that import one FMU at a time. Gauss-Seidel order at the controller pe
 ``gauss-seidel`` coupling at t + h. h must be a whole number of periods Ts.
 """
 
-from pneumo_fmu.fmi.interface import DEFAULT_EXPERIMENTS, SERVO_VARIABLES, servo_config
+from pneumo_fmu.fmi.parameters import servo_config
 from pneumo_fmu.fmi.servo import ClosedLoop
 from pneumo_fmu.fmi.slave import TableSlave
+from pneumo_fmu.fmi.variables import DEFAULT_EXPERIMENTS, SERVO_VARIABLES
 
 TS = DEFAULT_EXPERIMENTS["PneumaticServo"]["stepSize"]
 

@@ -3,8 +3,9 @@
 Continuous-time: after doStep(t, h) the outputs are the values at t + h.
 """
 
-from pneumo_fmu.fmi.interface import TRAJECTORY_VARIABLES, build_trajectory
+from pneumo_fmu.fmi.parameters import build_trajectory
 from pneumo_fmu.fmi.slave import TableSlave
+from pneumo_fmu.fmi.variables import TRAJECTORY_VARIABLES
 from pneumo_fmu.model.reference import reference
 
 

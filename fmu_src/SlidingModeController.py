@@ -9,13 +9,9 @@ A sampled controller: doStep(t_k, h) samples the inputs set before the call; the
 after the call are u_k, to be held over [t_k, t_k + h).
 """
 
-from pneumo_fmu.fmi.interface import (
-    CONTROLLER_VARIABLES,
-    DEFAULT_EXPERIMENTS,
-    build_controller,
-    controller_gains,
-)
+from pneumo_fmu.fmi.parameters import build_controller, controller_gains
 from pneumo_fmu.fmi.slave import TableSlave
+from pneumo_fmu.fmi.variables import CONTROLLER_VARIABLES, DEFAULT_EXPERIMENTS
 
 
 class SlidingModeController(TableSlave):

@@ -1,7 +1,7 @@
 """Generate the reference pages of docs/ from the code: ``python -m pneumo_fmu.docgen``.
 
 - ``docs/interface.md``: every variable of every FMU, from the variable tables of
-  :mod:`pneumo_fmu.fmi.interface`;
+  :mod:`pneumo_fmu.fmi.variables`;
 - ``docs/cli.md``: every command of ``pneumo-fmu`` with its options, from the argument
   parser of :mod:`pneumo_fmu.cli`, and an example of each;
 - the table under "## Results" of ``README.md``: the metrics ``pneumo-fmu simulate --law
@@ -46,9 +46,9 @@ def interface_markdown():
     -------
     str
     """
-    from .fmi.interface import CONNECTIONS, DEFAULT_EXPERIMENTS, TABLES
+    from .fmi.variables import CONNECTIONS, DEFAULT_EXPERIMENTS, TABLES
 
-    out = [_GENERATED.format(source="the variable tables of pneumo_fmu/fmi/interface.py")]
+    out = [_GENERATED.format(source="the variable tables of pneumo_fmu/fmi/variables.py")]
     out.append("# The FMUs' variables\n\n")
     out.append(
         "Variable names are public: tools and scripts address them. Units are SI and pressures "

@@ -54,7 +54,7 @@ V0_MAX = 100.0
 #: Accepted range of each bench parameter: (low, high, low_open, high_open), SI units. The
 #: bounds keep the plant where its fixed-step integrator is valid and its physics meaningful
 #: (docs/design.md, "Accepted parameter ranges"); the FMUs declare the same min and max
-#: (``pneumo_fmu.fmi.interface`` reads them from here). Bounds that depend on other
+#: (``pneumo_fmu.fmi.variables`` reads them from here). Bounds that depend on other
 #: parameters (p_s > p_atm, initial pressures <= p_s, the stiffness of friction and
 #: pressures against the integration sub-step) are checked where both are known.
 BENCH_RANGES = {
