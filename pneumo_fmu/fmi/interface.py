@@ -14,6 +14,7 @@ address them.
 
 from __future__ import annotations
 
+from . import variables as _variables
 from .variables import (  # noqa: F401 (the codes besides the names of __all__)
     ACCEL_CODES,
     ALL_FMU_NAMES,
@@ -36,26 +37,8 @@ from .variables import (  # noqa: F401 (the codes besides the names of __all__)
     Var,
 )
 
-__all__ = [
-    "Var",
-    "PLANT_VARIABLES",
-    "CONTROLLER_VARIABLES",
-    "TRAJECTORY_VARIABLES",
-    "TABLES",
-    "CONNECTIONS",
-    "DEFAULT_EXPERIMENTS",
-    "FMU_NAMES",
-    "FMI3_DIR",
-    "GAUSS_SEIDEL_ORDER",
-    "SERVO_NAME",
-    "SERVO_VARIABLES",
-    "SERVO_SOURCES",
-    "ALL_FMU_NAMES",
-    "VALVE_MODELS",
-    "ENUMERATIONS",
-    "start_values",  # noqa: F822 (from parameters, when first asked for)
-    "servo_config",  # noqa: F822
-]
+#: the tables' names, and the two functions of the mapping
+__all__ = [*_variables.__all__, "start_values", "servo_config"]  # noqa: F822 (lazy, below)
 
 #: The names of :mod:`pneumo_fmu.fmi.parameters` this module offers. They are imported when
 #: first asked for, so that a slave that imports a table from here (the FMI 3.0 slaves read

@@ -56,9 +56,6 @@ __all__ = [
     "ALL_FMU_NAMES",
     "VALVE_MODELS",
     "ENUMERATIONS",
-    "SCENARIO_CODES",
-    "ACCEL_CODES",
-    "PLANT_CODES",
 ]
 
 #: Codes of the ``valve_model`` parameter of the plant.
