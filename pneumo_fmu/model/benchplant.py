@@ -70,15 +70,14 @@ from .params import (
     BenchParameters,
     RealisticEffects,
     SensorParameters,
-    check_range,
 )
 from .plant import (
     DT_MAX,
     H_MAX,
     Plant,
     SensorChain,
+    _checked_x0,
     _project,
-    equilibrium_p_N,
 )
 from .valve import flow_factor
 
@@ -410,16 +409,7 @@ class BenchPlant(Plant):
         self.bench_effects = BenchEffects() if bench_effects is None else bench_effects
         self.const = BenchConstants(self.bench, self.effects, self.bench_effects,
                                     self.sensors.f_v)
-        if x0 is None:
-            p_P0 = 3e5
-            x0 = (0.0, 0.0, p_P0, equilibrium_p_N(p_P0, self.bench))
-        half = self.bench.l / 2
-        y0, v0, p_P0, p_N0 = (float(v) for v in x0)
-        check_range("y0", y0, -half, half, low_open=False)
-        check_range("v0", v0)
-        check_range("p_P0", p_P0, 0.0)
-        check_range("p_N0", p_N0, 0.0)
-        self.x0 = (y0, v0, p_P0, p_N0)
+        self.x0 = _checked_x0(x0, self.bench)
         self.chain = SensorChain(self.sensors, self.bench.l)
         self.reset()
 

@@ -299,6 +299,37 @@ def rhs(x, u_P, u_N, c):
     return [dy, dv, dp_P, dp_N, dm, dxP, dxN, dv_f]
 
 
+def _checked_x0(x0, bench, v_max=None, p_max=None):
+    """The initial state ``(y0, v0, p_P0, p_N0)`` of a plant, as floats, range-checked.
+
+    Parameters
+    ----------
+    x0 : sequence of 4 float or None
+        Position [m], velocity [m/s], chamber pressures [Pa]; None: at rest at mid-stroke,
+        p_P0 = 3e5 Pa and p_N0 at equilibrium.
+    bench : BenchParameters
+    v_max : float, optional
+        Bound on the speed [m/s] (None: any finite velocity).
+    p_max : float, optional
+        Bound on the pressures [Pa] (None: any finite positive pressure).
+
+    Raises
+    ------
+    ValueError
+        If y0 is beyond the end stops or a value is outside its range.
+    """
+    if x0 is None:
+        p_P0 = 3e5
+        x0 = (0.0, 0.0, p_P0, equilibrium_p_N(p_P0, bench))
+    half = bench.l / 2
+    y0, v0, p_P0, p_N0 = (float(v) for v in x0)
+    check_range("y0", y0, -half, half, low_open=False)
+    check_range("v0", v0, None if v_max is None else -v_max, v_max, low_open=False)
+    check_range("p_P0", p_P0, 0.0, p_max)
+    check_range("p_N0", p_N0, 0.0, p_max)
+    return y0, v0, p_P0, p_N0
+
+
 def _project(x, c):
     """Apply the end stops and the pressure floor in place."""
     y = x[0]
@@ -567,19 +598,11 @@ class Plant:
         self.effects = RealisticEffects() if effects is None else effects
         self.sensors = SensorParameters() if sensors is None else sensors
         self.const = PlantConstants(self.bench, self.effects, valve_model, self.sensors.f_v)
-        if x0 is None:
-            p_P0 = 3e5
-            x0 = (0.0, 0.0, p_P0, equilibrium_p_N(p_P0, self.bench))
-        half = self.bench.l / 2
-        y0, v0, p_P0, p_N0 = (float(v) for v in x0)
-        check_range("y0", y0, -half, half, low_open=False)
-        check_range("v0", v0, -V0_MAX, V0_MAX, low_open=False)
         # a chamber fed by the supply does not start above it (its air would flow back)
-        check_range("p_P0", p_P0, 0.0, self.bench.p_s)
-        check_range("p_N0", p_N0, 0.0, self.bench.p_s)
+        x0 = _checked_x0(x0, self.bench, V0_MAX, self.bench.p_s)
         #: RK4 sub-step [s]: H_MAX, or shorter for a stiff plant
         self.h_max = substep(self.bench, self.effects, self.sensors)
-        self.x0 = (y0, v0, p_P0, p_N0)
+        self.x0 = x0
         self.chain = SensorChain(self.sensors, self.bench.l)
         self.load = None
         self.loaded = None
