@@ -27,6 +27,27 @@ def relative_errors(a, b):
     return out
 
 
+
+def copy_fmus(src, dst):
+    """Copy the FMUs of folder ``src`` into the new folder ``dst`` (for tests that alter
+    them); returns ``dst``."""
+    dst.mkdir()
+    for f in src.glob("*.fmu"):
+        (dst / f.name).write_bytes(f.read_bytes())
+    return dst
+
+
+def rerun_from_saved_state(system, steps):
+    """Run a :class:`~pneumo_fmu.engines.master.CoupledSystem` ``steps`` periods from a saved
+    state, restore the state and run them again: ``(first, again)``, the two runs' rows."""
+    state = system.get_state()
+    first = system.run(steps)
+    system.set_state(state)
+    again = system.run(steps)
+    system.free_state(state)
+    return first, again
+
+
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory):
     """The three FMUs, built once for the whole test session."""

@@ -6,6 +6,7 @@ import zipfile
 
 import numpy as np
 import pytest
+from conftest import copy_fmus
 
 from pneumo_fmu.cli import main
 from pneumo_fmu.engines.master import CoSimulationError, CoupledSystem, FmuInstance
@@ -176,13 +177,6 @@ def _cli_error(capsys, args):
     return err
 
 
-def _copy_fmus(src, dst):
-    dst.mkdir()
-    for f in src.glob("*.fmu"):
-        (dst / f.name).write_bytes(f.read_bytes())
-    return dst
-
-
 def _rewrite_member(fmu, member, edit):
     with zipfile.ZipFile(fmu) as z:
         items = {i.filename: z.read(i.filename) for i in z.infolist()}
@@ -193,7 +187,7 @@ def _rewrite_member(fmu, member, edit):
 
 
 def test_cli_missing_fmu(fmu_dir, tmp_path, capsys):
-    d = _copy_fmus(fmu_dir, tmp_path / "fmus")
+    d = copy_fmus(fmu_dir, tmp_path / "fmus")
     (d / "SlidingModeController.fmu").unlink()
     # simulate would rebuild a missing FMU: validate reports it, and the master refuses it
     junit = tmp_path / "junit.xml"
@@ -224,7 +218,7 @@ def test_cli_missing_fmu(fmu_dir, tmp_path, capsys):
     ],
 )
 def test_cli_corrupt_or_wrong_fmu_is_a_one_line_error(fmu_dir, tmp_path, capsys, damage, match):
-    d = _copy_fmus(fmu_dir, tmp_path / "fmus")
+    d = copy_fmus(fmu_dir, tmp_path / "fmus")
     damage(d / "PneumaticPlant.fmu")
     from pneumo_fmu.engines.master import co_simulate
 

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import rerun_from_saved_state
 
 from pneumo_fmu.engines.monolithic import simulate_reference
 from pneumo_fmu.fmi.interface import build_controller, start_values
@@ -306,9 +307,5 @@ def test_fmus_reproduce_the_new_options_and_restore_their_state(fmu_dir):
     np.testing.assert_array_equal(ref.data, fmu.data)
     with CoupledSystem(cfg, fmu_dir) as system:
         system.run(400)
-        state = system.get_state()
-        first = system.run(400)
-        system.set_state(state)
-        again = system.run(400)
-        system.free_state(state)
+        first, again = rerun_from_saved_state(system, 400)
     np.testing.assert_array_equal(first, again)

@@ -3,6 +3,7 @@ feedforward), the minimum-air pressure reference and the disturbance scenario's 
 (Gauss-Seidel)."""
 
 import pytest
+from conftest import rerun_from_saved_state
 
 from pneumo_fmu.engines.master import co_simulate
 from pneumo_fmu.engines.monolithic import simulate_reference
@@ -35,10 +36,6 @@ def test_fmu_state_restores_the_continuous_law_and_the_observer(fmu_dir):
     config = preset_config("continuous", scenario="disturbance", pressure_reference="min-air")
     with CoupledSystem(config, fmu_dir) as system:
         system.run(3600)  # past the load step at 3.5 s
-        state = system.get_state()
-        first = system.run(500)
-        system.set_state(state)
-        again = system.run(500)
-        system.free_state(state)
+        first, again = rerun_from_saved_state(system, 500)
     np.testing.assert_array_equal(first, again)
     assert np.ptp(first[:, 1]) > 0

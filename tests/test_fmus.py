@@ -7,6 +7,7 @@ import zipfile
 
 import numpy as np
 import pytest
+from conftest import rerun_from_saved_state
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
@@ -111,11 +112,7 @@ def test_bundled_library_has_names_unique_to_each_fmu(fmu_dir):
 def test_fmu_state_save_and_restore_repeats_the_run_exactly(request, plant, fmi):
     with CoupledSystem(SimulationConfig(plant=plant), _folder(request, fmi), fmi=fmi) as system:
         system.run(1000)  # 1 s
-        state = system.get_state()
-        first = system.run(1000)
-        system.set_state(state)
-        again = system.run(1000)
-        system.free_state(state)
+        first, again = rerun_from_saved_state(system, 1000)
     np.testing.assert_array_equal(first, again)
     assert np.ptp(first[:, 1]) > 0  # the piston moved: a real comparison
 

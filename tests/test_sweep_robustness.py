@@ -10,6 +10,8 @@ import pytest
 pytest.importorskip("distributed")
 pytest.importorskip("pyarrow")
 
+from conftest import copy_fmus  # noqa: E402
+
 from pneumo_fmu.cli import main  # noqa: E402
 from pneumo_fmu.studies import sweep_store  # noqa: E402
 from pneumo_fmu.studies.sweep import run_sweep  # noqa: E402
@@ -32,13 +34,6 @@ def _spec(tmp_path, stop=0.05, name="spec.toml"):
     return path
 
 
-def _copy(src, dst):
-    dst.mkdir()
-    for f in src.glob("*.fmu"):
-        (dst / f.name).write_bytes(f.read_bytes())
-    return dst
-
-
 @pytest.fixture
 def one_worker(dask_client):
     """A real LocalCluster of one worker process: every case runs in the same process."""
@@ -50,7 +45,7 @@ def test_infrastructure_failures_are_recorded_apart_rerun_by_resume_and_fail_the
         one_worker, fmu_dir, tmp_path, capsys):
     """Cases that cannot load their FMU ("does not exist") are not results."""
     spec_path = _spec(tmp_path, stop=2.0)  # long enough for the loss to land mid-sweep
-    d = _copy(fmu_dir, tmp_path / "fmus")
+    d = copy_fmus(fmu_dir, tmp_path / "fmus")
     out = tmp_path / "res"
     kept = (d / "PneumaticPlant.fmu").read_bytes()
     seen = []
@@ -87,7 +82,7 @@ def test_infrastructure_failures_are_recorded_apart_rerun_by_resume_and_fail_the
 def test_cli_sweep_exits_non_zero_when_cases_failed_for_infrastructure(
         fmu_dir, tmp_path, capsys, monkeypatch):
     spec_path = _spec(tmp_path, stop=2.0)
-    d = _copy(fmu_dir, tmp_path / "fmus")
+    d = copy_fmus(fmu_dir, tmp_path / "fmus")
     out = tmp_path / "res"
     add = sweep_store.ResultStore.add
     rows = []

@@ -7,18 +7,12 @@ import re
 import zipfile
 
 import pytest
+from conftest import copy_fmus
 
 from pneumo_fmu.cli import main
 from pneumo_fmu.engines.master import CoSimulationError, co_simulate
 from pneumo_fmu.fmi.build import MANIFEST
 from pneumo_fmu.model.config import SimulationConfig
-
-
-def _copy(src, dst):
-    dst.mkdir()
-    for f in src.glob("*.fmu"):
-        (dst / f.name).write_bytes(f.read_bytes())
-    return dst
 
 
 def _members(fmu):
@@ -54,7 +48,7 @@ def _edit_physics(items):
 )
 def test_tampered_fmu_is_refused_by_simulate_and_reported_by_validate(
         fmu_dir, tmp_path, capsys, damage, match):
-    d = _copy(fmu_dir, tmp_path / "fmus")
+    d = copy_fmus(fmu_dir, tmp_path / "fmus")
     fmu = d / "PneumaticPlant.fmu"
     items = _members(fmu)
     damage(items)
@@ -73,7 +67,7 @@ def test_tampered_fmu_is_refused_by_simulate_and_reported_by_validate(
 
 def test_validate_reports_an_fmu_that_exits_its_process(fmu_dir, tmp_path, capsys):
     """A slave calling os._exit(3) must not make validate exit 3 ("3 problems")."""
-    d = _copy(fmu_dir, tmp_path / "fmus")
+    d = copy_fmus(fmu_dir, tmp_path / "fmus")
     fmu = d / "PneumaticPlant.fmu"
     items = _members(fmu)
     module = "resources/" + items["resources/slavemodule.txt"].decode().strip()
