@@ -116,6 +116,13 @@ def test_libcosim_engine_through_the_cli(fmu_dir, capsys):
     assert "its fixed-step algorithm is jacobi" in capsys.readouterr().err
 
 
+def _parsed_config(*args):
+    """The configuration that ``pneumo-fmu simulate ARGS`` runs."""
+    from pneumo_fmu.cli import _config_from_args, build_parser
+
+    return _config_from_args(build_parser().parse_args(["simulate", *args]))
+
+
 def _json(capsys, args):
     import json
 
@@ -136,25 +143,21 @@ def test_low_chattering_preset_prints_the_compare_row(capsys):
 
 
 def test_explicit_options_override_the_preset(capsys):
-    from pneumo_fmu.cli import _config_from_args, build_parser
-
-    def config(*args):
-        return _config_from_args(build_parser().parse_args(["simulate", *args]))
-
-    base = config("--preset", "low-chattering")
+    base = _parsed_config("--preset", "low-chattering")
     assert (base.pressure_law, base.differentiator, base.accel) == (
         "super-twisting", "levant", "model")
     assert base.equivalent_control is True and base.gains.lambda_m == 20.0
-    over = config("--preset", "low-chattering", "--pressure-law", "smc",
-                  "--no-equivalent-control", "--accel", "differentiate", "--gain", "lambda=12")
+    over = _parsed_config("--preset", "low-chattering", "--pressure-law", "smc",
+                          "--no-equivalent-control", "--accel", "differentiate",
+                          "--gain", "lambda=12")
     assert (over.pressure_law, over.equivalent_control, over.accel) == (
         "smc", False, "differentiate")
     assert (over.gains.lambda_, over.gains.lambda_m) == (12.0, 20.0)
     assert over.differentiator == "levant"  # not overridden: the preset's
-    paper = config("--discretization", "implicit", "--equivalent-control")
+    paper = _parsed_config("--discretization", "implicit", "--equivalent-control")
     assert (paper.discretization, paper.equivalent_control, paper.pressure_law) == (
         "implicit", True, "smc")
-    assert config() == config("--preset", "paper")
+    assert _parsed_config() == _parsed_config("--preset", "paper")
 
 
 def test_every_compare_row_runs_from_its_run_with_options():
@@ -171,17 +174,12 @@ def test_every_compare_row_runs_from_its_run_with_options():
 
 
 def test_continuous_preset_and_the_new_options_on_the_command_line(capsys):
-    from pneumo_fmu.cli import _config_from_args, build_parser
-
-    def config(*args):
-        return _config_from_args(build_parser().parse_args(["simulate", *args]))
-
-    cont = config("--preset", "continuous")
+    cont = _parsed_config("--preset", "continuous")
     assert (cont.law, cont.pressure_law, cont.observer) == (
         "super-twisting", "super-twisting", "high-gain")
-    over = config("--preset", "continuous", "--law", "continuous-twisting", "--observer", "none",
-                  "--pressure-reference", "min-air", "--scenario", "disturbance",
-                  "--gain", "L_y=300")
+    over = _parsed_config("--preset", "continuous", "--law", "continuous-twisting",
+                          "--observer", "none", "--pressure-reference", "min-air",
+                          "--scenario", "disturbance", "--gain", "L_y=300")
     assert (over.law, over.observer, over.pressure_reference, over.gains.L_y) == (
         "continuous-twisting", "none", "min-air", 300.0)
     printed = _json(capsys, ["simulate", "--engine", "reference", "--preset", "continuous",
@@ -214,10 +212,9 @@ def test_new_options_refuse_bad_values_in_one_line(capsys, args, match):
     ],
 )
 def test_plant_param_changes_the_plant_only(args, expected):
-    from pneumo_fmu.cli import _config_from_args, build_parser
     from pneumo_fmu.model.config import SimulationConfig
 
-    config = _config_from_args(build_parser().parse_args(["simulate", *args]))
+    config = _parsed_config(*args)
     default = SimulationConfig(plant=config.plant)
     for group, values in expected.items():
         changed = getattr(config, group)
