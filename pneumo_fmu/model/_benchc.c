@@ -254,6 +254,18 @@ static PyObject *to_list(const double *x)
     return out;
 }
 
+/* The constants packed in capsule, and the state xs read into x; NULL with an exception set
+   if either fails. */
+static const Constants *unpack(PyObject *xs, PyObject *capsule, double *x)
+{
+    const Constants *c = PyCapsule_GetPointer(capsule, CAPSULE);
+    if (!c)
+        return NULL;
+    if (read_doubles(xs, x, N_STATE, "state values") < 0)
+        return NULL;
+    return c;
+}
+
 /* integrate(x, w_P, w_N, span, constants, h_max) -> list of 14 floats */
 static PyObject *py_integrate(PyObject *self, PyObject *args)
 {
@@ -261,11 +273,9 @@ static PyObject *py_integrate(PyObject *self, PyObject *args)
     double w_P, w_N, span, h_max;
     if (!PyArg_ParseTuple(args, "OdddOd", &xs, &w_P, &w_N, &span, &capsule, &h_max))
         return NULL;
-    const Constants *c = PyCapsule_GetPointer(capsule, CAPSULE);
-    if (!c)
-        return NULL;
     double x[N_STATE];
-    if (read_doubles(xs, x, N_STATE, "state values") < 0)
+    const Constants *c = unpack(xs, capsule, x);
+    if (!c)
         return NULL;
     integrate(x, w_P, w_N, span, c, h_max);
     return to_list(x);
@@ -279,11 +289,9 @@ static PyObject *py_period(PyObject *self, PyObject *args)
     if (!PyArg_ParseTuple(args, "OddddddOd", &xs, &w1P, &w1N, &span1, &w2P, &w2N, &span2,
                           &capsule, &h_max))
         return NULL;
-    const Constants *c = PyCapsule_GetPointer(capsule, CAPSULE);
-    if (!c)
-        return NULL;
     double x[N_STATE];
-    if (read_doubles(xs, x, N_STATE, "state values") < 0)
+    const Constants *c = unpack(xs, capsule, x);
+    if (!c)
         return NULL;
     if (span1 > 0.0)
         integrate(x, w1P, w1N, span1, c, h_max);
