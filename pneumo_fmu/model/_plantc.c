@@ -112,6 +112,18 @@ static void spool_at(const Spool *sp, double t, double *sP, double *sN)
     *sN = sp->uN + (sp->xN0 - sp->uN) * e;
 }
 
+/* The state at which RK4 evaluates its next stage: x + a k on the states the derivatives
+   depend on, y, v, p_P, p_N and the filtered velocity (k[5]); m_air (k[4]) feeds nothing
+   back. */
+static void stage(double *xs, const double *x, double a, const double *k)
+{
+    xs[0] = x[0] + a * k[0];
+    xs[1] = x[1] + a * k[1];
+    xs[2] = x[2] + a * k[2];
+    xs[3] = x[3] + a * k[3];
+    xs[7] = x[7] + a * k[5];
+}
+
 static void rk4(double *x, const Spool *sp, double t, double h, const Constants *c)
 {
     double sP1, sN1, sP2, sN2, sP4, sN4;
@@ -121,23 +133,11 @@ static void rk4(double *x, const Spool *sp, double t, double h, const Constants 
     double k1[6], k2[6], k3[6], k4[6], xs[N_STATE] = {0};
     double hh = 0.5 * h;
     core_rhs(x, sP1, sN1, c, k1);
-    xs[0] = x[0] + hh * k1[0];
-    xs[1] = x[1] + hh * k1[1];
-    xs[2] = x[2] + hh * k1[2];
-    xs[3] = x[3] + hh * k1[3];
-    xs[7] = x[7] + hh * k1[5];
+    stage(xs, x, hh, k1);
     core_rhs(xs, sP2, sN2, c, k2);
-    xs[0] = x[0] + hh * k2[0];
-    xs[1] = x[1] + hh * k2[1];
-    xs[2] = x[2] + hh * k2[2];
-    xs[3] = x[3] + hh * k2[3];
-    xs[7] = x[7] + hh * k2[5];
+    stage(xs, x, hh, k2);
     core_rhs(xs, sP2, sN2, c, k3);
-    xs[0] = x[0] + h * k3[0];
-    xs[1] = x[1] + h * k3[1];
-    xs[2] = x[2] + h * k3[2];
-    xs[3] = x[3] + h * k3[3];
-    xs[7] = x[7] + h * k3[5];
+    stage(xs, x, h, k3);
     core_rhs(xs, sP4, sN4, c, k4);
     double h6 = h / 6.0;
     static const int map[6] = {0, 1, 2, 3, 4, 7};
