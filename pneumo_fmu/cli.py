@@ -82,25 +82,26 @@ def build_parser():
                      help="named controller configuration: "
                      + "; ".join(f"{p.name}: {p.description}" for p in PRESETS.values())
                      + " (default: paper); the options below override it")
-    sim.add_argument("--law", choices=OPTIONS["law"], default=None,
-                     help="position law: twisting (34), prescribed convergence (35)-(36), or "
-                     "a continuous law: continuous-twisting, discontinuous-integral, "
-                     "super-twisting (on s1' + c s1) (default: the preset's)")
-    sim.add_argument("--pressure-law", choices=OPTIONS["pressure_law"], default=None,
-                     help="pressure law: smc, the paper's first-order law (33), or "
-                     "super-twisting (default: the preset's)")
-    sim.add_argument("--discretization", choices=OPTIONS["discretization"], default=None,
-                     help="sampling of the sign functions: explicit (the paper's) or implicit "
-                     "(backward Euler) (default: the preset's)")
+
+    def preset_option(name, text):
+        """``--NAME``: one of the preset options, None (the preset's) unless given."""
+        sim.add_argument("--" + name.replace("_", "-"), choices=OPTIONS[name], default=None,
+                         help=f"{text} (default: the preset's)")
+
+    preset_option("law", "position law: twisting (34), prescribed convergence (35)-(36), or a "
+                  "continuous law: continuous-twisting, discontinuous-integral, super-twisting "
+                  "(on s1' + c s1)")
+    preset_option("pressure_law", "pressure law: smc, the paper's first-order law (33), or "
+                  "super-twisting")
+    preset_option("discretization", "sampling of the sign functions: explicit (the paper's) or "
+                  "implicit (backward Euler)")
     sim.add_argument("--equivalent-control", action=argparse.BooleanOptionalAction,
                      default=None, help="compensate the nominal alpha (23) and Phi (24) "
                      "(default: the preset's)")
-    sim.add_argument("--differentiator", choices=OPTIONS["differentiator"], default=None,
-                     help="derivative of the measured velocity: difference (filtered, the "
-                     "paper's) or levant (default: the preset's)")
-    sim.add_argument("--observer", choices=OPTIONS["observer"], default=None,
-                     help="state observer: none (the measurements, the paper's) or high-gain "
-                     "(on model (3), driven by the known inputs) (default: the preset's)")
+    preset_option("differentiator", "derivative of the measured velocity: difference "
+                  "(filtered, the paper's) or levant")
+    preset_option("observer", "state observer: none (the measurements, the paper's) or "
+                  "high-gain (on model (3), driven by the known inputs)")
     sim.add_argument("--scenario", choices=SCENARIOS, default="tracking",
                      help="reference: tracking (+/-125 mm moves and dwells), convergence, or "
                      "disturbance (tracking with a 50 N load step during the high dwell) "
