@@ -14,16 +14,13 @@ repeats the last sample's outputs, as the master's does.
 from __future__ import annotations
 
 from ..model.loop import SampledLoop
-from .interface import (
+from .parameters import build_controller, build_plant, build_trajectory, start_values
+from .variables import (
     CONTROLLER_VARIABLES,
     DEFAULT_EXPERIMENTS,
     PLANT_VARIABLES,
     SERVO_SOURCES,
     TRAJECTORY_VARIABLES,
-    build_controller,
-    build_plant,
-    build_trajectory,
-    start_values,
 )
 
 __all__ = ["ClosedLoop"]

@@ -29,9 +29,9 @@ from __future__ import annotations
 
 import re
 
-from .interface import ENUMERATIONS
 from .pythonfmu_import import own_package
 from .slave import TableSlave, attribute_name
+from .variables import ENUMERATIONS
 
 # the FMU's own pythonfmu3, not one another FMU loaded first (pythonfmu_import)
 _pythonfmu3 = own_package("pythonfmu3")

@@ -104,9 +104,8 @@ def _bundled(fmu):
 @pytest.mark.parametrize("name", FMU_NAMES)
 def test_fmi3_bundles_the_fmi2_library_and_its_compiled_cores(fmu_dir, fmi3_root, name):
     three, two = _bundled(_fmu3(fmi3_root, name)), _bundled(fmu_dir / f"{name}.fmu")
-    # the FMI 3.0 runtime, and the module it reads the enumerations from (the FMI 2.0 slaves
-    # import the tables and the mapping from fmi/variables.py and fmi/parameters.py)
-    assert three == two | {"fmi/slave3.py", "fmi/interface.py"}
+    # the FMI 3.0 runtime, nothing else
+    assert three == two | {"fmi/slave3.py"}
     if name == "PneumaticPlant":
         assert {"model/_plantc.abi3.so", "model/_benchc.abi3.so"} <= three
     with zipfile.ZipFile(_fmu3(fmi3_root, name)) as z:
