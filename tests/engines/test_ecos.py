@@ -68,6 +68,7 @@ def test_isolated_mode_runs_each_fmu_in_its_own_process(fmu_dir, tmp_path, monke
     assert dict(os.environ) == before
 
 
+@pytest.mark.slow
 def test_the_closed_loop_fmu_runs_in_ecos(fmu_dir):
     from pneumo_fmu.engines.ecos import run_fmu_in_ecos
 

@@ -7,6 +7,7 @@ from pneumo_fmu.engines.monolithic import simulate_reference
 from pneumo_fmu.model.config import SimulationConfig
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("plant", ["realistic", "ideal"])
 @pytest.mark.parametrize("scenario", ["tracking", "convergence"])
 @pytest.mark.parametrize("law", ["twisting", "prescribed"])

@@ -116,6 +116,7 @@ def test_other_step_sizes_follow_the_documented_handling(fmu_dir):
     assert err.max() < 2e-3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("direction", [1.0, -1.0])
 def test_plant_against_an_end_stop_for_60_s_stays_bounded(fmu_dir, direction):
     with FmuInstance(_fmu(fmu_dir, "PneumaticPlant"), "stop") as inst:

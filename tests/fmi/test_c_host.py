@@ -256,6 +256,7 @@ def assert_clean_exit(proc):
     assert "free()" not in proc.stderr and "corrupted" not in proc.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sequence", list(SEQUENCES))
 @pytest.mark.parametrize(
     ("fmi", "name"), [(2, n) for n in FMI2_NAMES] + [(3, n) for n in FMI3_NAMES]
@@ -270,6 +271,7 @@ def test_every_fmu_exits_cleanly_after_the_fmi_calling_sequence(
         assert "lifecycle_host: Fatal as expected" in proc.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("fmi", "name"), [(2, n) for n in FMI2_NAMES] + [(3, n) for n in FMI3_NAMES]
 )
@@ -278,6 +280,7 @@ def test_a_host_that_calls_finalize_itself_exits_cleanly(lifecycle_host, unzippe
     assert_clean_exit(proc)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
 @pytest.mark.parametrize("fmi", [2, 3])
 def test_no_freed_memory_is_touched_at_exit(lifecycle_host, unzipped, fmi):
@@ -296,6 +299,7 @@ def test_no_freed_memory_is_touched_at_exit(lifecycle_host, unzipped, fmi):
     assert "finalizePythonInterpreter" not in proc.stderr, proc.stderr[-6000:]
 
 
+@pytest.mark.slow
 def test_all_fmus_in_one_host_process_exit_cleanly(lifecycle_host, unzipped):
     # seven libraries loaded together (as an SSP tool loads the components), each run in
     # turn, the last one ending in Fatal: every library's hook is registered after its load

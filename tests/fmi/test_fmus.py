@@ -108,6 +108,7 @@ def test_bundled_library_has_names_unique_to_each_fmu(fmu_dir):
 
 
 # the bench plant's state holds temperatures, bristles, spool speeds, supply and delay line
+@pytest.mark.slow
 @pytest.mark.parametrize("fmi", [2, 3])
 @pytest.mark.parametrize("plant", ["realistic", "bench"])
 def test_fmu_state_save_and_restore_repeats_the_run_exactly(request, plant, fmi):

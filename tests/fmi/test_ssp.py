@@ -35,6 +35,7 @@ def ssp_path(fmu_dir):
     return write_ssp(fmu_dir)
 
 
+@pytest.mark.slow
 def test_package_layout_and_schemas(fmu_dir, ssp_path):
     assert ssp_path == fmu_dir / SSP_NAME
     with zipfile.ZipFile(ssp_path) as zf:

@@ -207,6 +207,7 @@ def test_the_band_gives_percentiles_and_the_papers_place(tmp_path):
     assert plot_band(table, tmp_path).is_file()
 
 
+@pytest.mark.slow
 def test_the_band_keeps_presets_of_one_law_apart(tmp_path):
     # paper and low-chattering both run the twisting law: one band per preset, each against
     # the paper's twisting figure, not one band mixing the two controllers

@@ -103,6 +103,7 @@ def test_every_law_has_an_fmu_code_and_continuous_laws_keep_their_integral_in_th
     assert state["eta"] != 0.0 and state["x_obs"] is not None
 
 
+@pytest.mark.slow
 def test_continuous_preset_meets_the_bounds_on_the_8_s_tracking_run():
     """15x below the paper's twisting on both inputs at 0.5 mm, 0.05 mm and 0.01 bar."""
     paper = simulate_reference(preset_config("paper")).metrics
@@ -122,6 +123,7 @@ def test_continuous_preset_on_a_plant_of_another_mass(M):
     assert cont["max_pos_error_mm"] <= 0.5
 
 
+@pytest.mark.slow
 def test_min_air_reference_is_c1_and_within_reach():
     tp = TrajectoryParameters(pressure_reference="min-air")
     t = np.arange(0.0, 8.0, 1e-4)
@@ -209,6 +211,7 @@ def test_window_samples_are_counted_not_rounded():
     assert sum(flags) == 250 and flags.index(True) == 10 and not any(flags[260:])
 
 
+@pytest.mark.slow
 def test_continuous_preset_with_twice_the_coulomb_friction():
     """The robustness row: Coulomb friction doubled (60 N) on the realistic plant with the
     controller on its nominal model, within 0.5 mm; the start-of-motion window is what

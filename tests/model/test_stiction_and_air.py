@@ -98,6 +98,7 @@ def test_the_leak_at_rest_depends_on_the_pressure_held():
     assert float(holding_draw(p0, b)) < 0.8 * low[0]
 
 
+@pytest.mark.slow
 def test_air_floor_is_below_every_measured_run_and_rises_with_the_lowest_pressure():
     coarse = {"n_levels": 41, "dt": 0.05}
     floor, t, p_P, p_N = air_floor(**coarse)

@@ -39,6 +39,7 @@ def test_identification_recovers_the_benchs_friction(effects, tolerance):
     assert found["lugre_sigma1"] == BENCH_EFFECTS.sigma1  # kept, not identified
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("window", "stop_time", "match"), [
     (30, 8.0, "window = 30 must be an odd number"),
     (5, 8.0, "window = 5 must be an odd"),
