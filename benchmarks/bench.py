@@ -357,7 +357,19 @@ def main(argv=None):
             ssp = write_ssp(fmu_dir, Path(tmp) / "PneumaticServo.ssp")
             variants["libcosim"] = (lambda: simulate_libcosim(SCENARIO, ssp), on)
             simulate_libcosim(SCENARIO, ssp)
-            medians.update(_interleaved({"libcosim": variants["libcosim"]}, args.runs))
+
+            def settled():  # libcosim's worker threads wind down before an FMU run
+                on()
+                time.sleep(0.5)
+
+            # libcosim and the FMU engine in the same rounds, so that the ratio of their
+            # medians is not that of two phases of a machine whose speed drifts
+            paired_variants = {"libcosim": variants["libcosim"]}
+            for short in ("gauss", "jacobi"):
+                name = f"fmu {short} fast" if fast else f"fmu {short} ctypes"
+                paired_variants[name] = (variants[name][0], settled)
+            paired = _interleaved(paired_variants, args.runs)
+            medians["libcosim"] = paired.pop("libcosim")
         except ImportError as exc:
             print(f"libcosim not measured: {exc}", file=sys.stderr)
         # the closed-loop FMU and ecos after the others too (ecos runs worker threads)
@@ -439,9 +451,11 @@ def main(argv=None):
     if "libcosim" in rows:
         for short in ("gauss", "jacobi"):
             name = f"fmu {short} fast" if fast else f"fmu {short} ctypes"
-            speed = rows["libcosim"]["median_wall_s"] / rows[name]["median_wall_s"]
+            speed = rows["libcosim"]["median_wall_s"] / paired[name]
             ratios[f"fmu_{short}_vs_libcosim"] = speed
-            print(f"{name} vs libcosim on the same FMUs: {speed:.1f} x faster")
+            print(f"{name} vs libcosim on the same FMUs: {speed:.1f} x faster (libcosim "
+                  f"{rows['libcosim']['median_wall_s']:.3f} s, {name} {paired[name]:.3f} s, "
+                  "in the same rounds)")
     for name in ("ecos", "ecos isolated"):
         if name in rows:
             gs_name = "fmu gauss fast" if fast else "fmu gauss ctypes"
