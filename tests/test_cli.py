@@ -33,6 +33,9 @@ from pneumo_fmu.results import read_csv
         (["simulate", "--plant-param", "valve=1"], "valve: a str parameter, not a number"),
         (["simulate", "--plant-param", "bench_effects.F_s=100"],
          "apply with --plant bench only, not --plant realistic"),
+        # a converter span of 1e-300 Pa: a step of 1e-305 Pa, no integer counts the pressure
+        (["simulate", "--engine", "reference", "--plant-param", "sensors.p_range=1e-300"],
+         r"parameter p_range = 1e-300 is outside the allowed range \[10000, 1e\+07\]"),
     ],
 )
 def test_bad_input_is_one_line_and_non_zero(capsys, args, match):
@@ -231,3 +234,13 @@ def test_plant_param_changes_the_plant_only(args, expected):
         assert config.plant_bench_effects() != default.plant_bench_effects()
     else:
         assert config.plant_effects() != default.plant_effects()
+
+
+def test_an_fmu_dir_that_is_a_file_is_one_line(tmp_path, capsys):
+    target = tmp_path / "fmus"
+    target.write_text("not a folder")
+    assert main(["simulate", "--fmu-dir", str(target), "--stop-time", "0.01"]) == 1
+    err = capsys.readouterr().err
+    assert err == f"pneumo-fmu: error: FMU folder {target} is a file: name a folder (it is " \
+                  "created if missing)\n"
+    assert target.read_text() == "not a folder"

@@ -308,7 +308,7 @@ def build_all(out_dir="dist", only_if_needed=False, fmi="2"):
     fmi = str(fmi)
     if fmi not in FMI_CHOICES:
         raise ValueError(f"fmi = {fmi!r} is not one of {', '.join(FMI_CHOICES)}")
-    out_dir = Path(out_dir)
+    out_dir = _fmu_folder(out_dir)
     built = {}
     if fmi in ("3", "both"):
         d3 = fmi3_dir(out_dir)
@@ -334,6 +334,15 @@ def build_all(out_dir="dist", only_if_needed=False, fmi="2"):
     return {name: out_dir / f"{name}.fmu" for name in ALL_FMU_NAMES}
 
 
+def _fmu_folder(out_dir):
+    """``out_dir`` as a Path; ``NotADirectoryError`` if it names a file."""
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise NotADirectoryError(f"FMU folder {out_dir} is a file: name a folder (it is "
+                                 "created if missing)")
+    return out_dir
+
+
 def ensure_fmus(out_dir, echo=None, fmi=2):
     """Build the FMUs into ``out_dir`` that are missing or were built from other sources.
 
@@ -350,7 +359,8 @@ def ensure_fmus(out_dir, echo=None, fmi=2):
     list of str
         The names of the FMUs built.
     """
-    folder = fmi3_dir(out_dir) if fmi == 3 else Path(out_dir)
+    out_dir = _fmu_folder(out_dir)
+    folder = fmi3_dir(out_dir) if fmi == 3 else out_dir
     todo = needs_build(folder, fmi=fmi)
     if todo:
         if echo:

@@ -89,7 +89,7 @@ SENSOR_RANGES = {
     "sigma_p": (0.0, 1e6, False, False),
     "f_v": (0.0, 1e4, False, False),
     "adc_bits": (0, 32, False, False),
-    "p_range": (0.0, 1e7, True, False),
+    "p_range": (1e4, 1e7, False, False),
     "seed": (0, SEED_MAX, False, False),
 }
 
@@ -221,7 +221,7 @@ class SensorParameters(_Validated):
     adc_bits : int
         Converter resolution [bit] (0: no quantisation).
     p_range : float
-        Span of the pressure converters, 0 to p_range [Pa].
+        Span of the pressure converters, 0 to p_range [Pa], in [1e4, 1e7] (0.1 to 100 bar).
     seed : int
         Seed of the noise generator, an integer in [0, 2^31 - 1] (the FMU's declared range:
         an FMI Integer is 32 bits, so a larger seed would be aliased).

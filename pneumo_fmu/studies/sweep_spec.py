@@ -47,6 +47,8 @@ __all__ = [
 #: What to do with a case whose parameters are invalid (e.g. lambda_M <= lambda_m).
 INVALID_POLICIES = ("error", "skip", "row")
 _SWEEP_KEYS = ("name", "description", "samples", "seed", "invalid")
+#: Characters a sweep name may not hold: it becomes a folder name under results/.
+_NAME_FORBIDDEN = ("/", "\\", "\0")
 _TABLES = ("sweep", "fixed", "grid", "random")
 _RANDOM_KINDS = ("uniform", "loguniform", "integers", "choice")
 _GRID_KINDS = ("values", "linspace", "geomspace")
@@ -277,6 +279,9 @@ def parse_spec(data, name="sweep", source=""):
     sweep_name = head.get("name", name)
     if not isinstance(sweep_name, str) or not sweep_name:
         raise ValueError(f"[sweep] 'name': expected a non-empty string, got {sweep_name!r}")
+    if any(c in sweep_name for c in _NAME_FORBIDDEN) or ".." in sweep_name:
+        raise ValueError(f"[sweep] 'name': {sweep_name!r} names the results folder "
+                         "results/sweep-<name>: no '/', '\\', '..' nor NUL in it")
     description = head.get("description", "")
     if not isinstance(description, str):
         raise ValueError(f"[sweep] 'description': expected a string, got {description!r}")
@@ -378,6 +383,9 @@ def load_spec(path):
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise OSError(f"cannot read sweep spec {path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset "
+                         f"{exc.start}); a sweep spec is a TOML file, UTF-8") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
