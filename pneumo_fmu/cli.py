@@ -41,6 +41,7 @@ def _key_values(text):
 
 def build_parser():
     """The argument parser of ``pneumo-fmu``."""
+    from . import __version__
     from .engines.couplings import COUPLINGS
     from .model.config import PRESETS
     from .model.params import PLANT_FIDELITIES
@@ -48,6 +49,7 @@ def build_parser():
     from .studies.codec import OPTIONS
 
     parser = _Parser(prog=PROG, description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     build = sub.add_parser("build", help="build the FMUs (the three of the loop and the "

@@ -244,3 +244,30 @@ def test_an_fmu_dir_that_is_a_file_is_one_line(tmp_path, capsys):
     assert err == f"pneumo-fmu: error: FMU folder {target} is a file: name a folder (it is " \
                   "created if missing)\n"
     assert target.read_text() == "not a folder"
+
+
+def test_version_is_the_installed_distributions(capsys):
+    from importlib.metadata import version
+
+    import pneumo_fmu
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["--version"])
+    assert exit_.value.code == 0
+    assert capsys.readouterr().out == f"pneumo-fmu {pneumo_fmu.__version__}\n"
+    assert version("pneumo-fmu") == pneumo_fmu.__version__
+
+
+def test_python_m_pneumo_fmu_runs_the_command():
+    import subprocess
+    import sys
+
+    import pneumo_fmu
+
+    proc = subprocess.run([sys.executable, "-m", "pneumo_fmu", "--version"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == f"pneumo-fmu {pneumo_fmu.__version__}\n"
+    bad = subprocess.run([sys.executable, "-m", "pneumo_fmu", "fly"], capture_output=True,
+                         text=True, timeout=60)
+    assert bad.returncode == 2 and bad.stderr.startswith("pneumo-fmu: error: ")

@@ -111,9 +111,11 @@ def test_subpackages_exist_and_cli_is_on_top():
     for sub in ("model", "fmi", "engines", "studies"):
         assert f"pneumo_fmu.{sub}" in modules
     graph, _ = _graph()
-    # only the docs generator, which documents the CLI, sits above it
+    # only the docs generator, which documents the CLI, and ``python -m pneumo_fmu``, which
+    # runs it, sit above it
     importers = {m for m, deps in graph.items() if "pneumo_fmu.cli" in deps}
-    assert importers <= {"pneumo_fmu.docgen"}, f"{sorted(importers)} import the CLI"
+    assert importers <= {"pneumo_fmu.docgen", "pneumo_fmu.__main__"}, \
+        f"{sorted(importers)} import the CLI"
 
 
 def _external(path):
