@@ -190,10 +190,6 @@ def build_plant(params):
     load = (params.get("F_load", 0.0), params.get("t_load_on", 0.0),
             params.get("t_load_off", 0.0))
     if _code(_BOOL_BY_CODE, params.get("bench_effects", 0), "bench_effects"):
-        if load[0] != 0.0:
-            raise ValueError(f"parameter F_load_step = {load[0]!r}: the load step is not "
-                             "modelled on the bench plant (bench_effects = 1); allowed: 0 "
-                             "(drive the input F_load instead)")
         try:
             values = {f: params["bench." + f] for f in _BENCH_EFFECT_FIELDS}
             values["friction_model"] = _code(_FRICTION_BY_CODE, values["friction_model"],
@@ -205,7 +201,7 @@ def build_plant(params):
         # so this finds it in sys.modules
         from ..model.benchplant import BenchPlant
 
-        return BenchPlant(bench, effects, sensors, x0, bench_effects)
+        return BenchPlant(bench, effects, sensors, x0, bench_effects, load=load)
     return Plant(bench, effects, sensors, x0, load=load)
 
 

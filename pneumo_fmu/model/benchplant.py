@@ -109,6 +109,7 @@ from .plant import (
     SensorChain,
     _checked_x0,
     _project,
+    checked_load,
 )
 from .stiffness import (  # GAMMA, MU_AIR and bench_stiffness: re-exported
     GAMMA,
@@ -563,9 +564,15 @@ class BenchPlant(Plant):
     x0 : tuple of float, optional
         Initial ``(y0, v0, p_P0, p_N0)``.
     bench_effects : BenchEffects, optional
+    load : tuple of float, optional
+        ``(F_step [N], t_on [s], t_off [s])``: the load step of
+        :class:`~pneumo_fmu.model.plant.Plant` (checked by
+        :func:`~pneumo_fmu.model.plant.checked_load`); it adds to the ``F_load`` of
+        :meth:`step`.
     """
 
-    def __init__(self, bench=None, effects=None, sensors=None, x0=None, bench_effects=None):
+    def __init__(self, bench=None, effects=None, sensors=None, x0=None, bench_effects=None,
+                 load=None):
         self.bench = BenchParameters() if bench is None else bench
         self.effects = RealisticEffects() if effects is None else effects
         self.sensors = SensorParameters() if sensors is None else sensors
@@ -574,7 +581,7 @@ class BenchPlant(Plant):
                                     self.sensors.f_v)
         self.x0 = _checked_x0(x0, self.bench)
         self.chain = SensorChain(self.sensors, self.bench.l)
-        self.load = None  # no load step on the bench (the F_load of step only)
+        self.load = checked_load(load)
         self._loaded_F = 0.0
         self._loaded = self.const
         self.reset()

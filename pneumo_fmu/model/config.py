@@ -174,9 +174,6 @@ class SimulationConfig:
             raise ValueError(
                 f"plant fidelity {self.plant!r} is not one of {', '.join(PLANT_FIDELITIES)}"
             )
-        if self.plant == "bench" and self.scenario == "disturbance":
-            raise ValueError("the disturbance scenario's load step is not modelled on the bench "
-                             "plant: use plant 'realistic' or 'ideal'")
         check_range("Ts", self.Ts, 0.0, 0.1)
         if self.stop_time is not None:
             check_range("stop_time", self.stop_time, 0.0, 1e6)
@@ -279,7 +276,7 @@ class SimulationConfig:
         effects, sensors = self.plant_effects()
         if self.plant == "bench":
             return BenchPlant(self.bench, effects, sensors, self.initial_state(),
-                              self.plant_bench_effects())
+                              self.plant_bench_effects(), load=self.load_step())
         return Plant(self.bench, effects, sensors, self.initial_state(), valve_model,
                      load=self.load_step())
 

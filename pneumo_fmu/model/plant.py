@@ -81,6 +81,7 @@ __all__ = [
     "stiffness",
     "substep",
     "load_step_force",
+    "checked_load",
     "loaded_constants",
 ]
 
@@ -436,6 +437,39 @@ def load_step_force(t, load):
     return 0.0
 
 
+def checked_load(load):
+    """A plant's load step, checked: the one check of every plant's ``load`` argument.
+
+    Parameters
+    ----------
+    load : tuple of float or None
+        ``(F_step [N], t_on [s], t_off [s])`` (:func:`load_step_force`).
+
+    Returns
+    -------
+    tuple of float or None
+        ``(F_step, t_on, t_off)`` as floats; None when ``load`` is None or F_step = 0.
+
+    Raises
+    ------
+    ValueError
+        If F_step is not finite, t_on < 0 or t_off <= t_on (one line naming the parameter,
+        as the FMUs name it: F_load_step, t_load_on, t_load_off).
+
+    Examples
+    --------
+    >>> checked_load((50, 3.5, 5)), checked_load((0.0, 1.0, 2.0))
+    ((50.0, 3.5, 5.0), None)
+    """
+    if load is None or float(load[0]) == 0.0:
+        return None
+    F_step, t_on, t_off = (float(v) for v in load)
+    check_range("F_load_step", F_step)
+    check_range("t_load_on", t_on, 0.0, low_open=False)
+    check_range("t_load_off", t_off, t_on)
+    return (F_step, t_on, t_off)
+
+
 def loaded_constants(const, F_load):
     """A copy of the plant constants ``const`` with an external force ``F_load`` on the rod.
 
@@ -505,13 +539,7 @@ class Plant:
         self.h_max = substep(self.bench, self.effects, self.sensors)
         self.x0 = x0
         self.chain = SensorChain(self.sensors, self.bench.l)
-        self.load = None
-        if load is not None and float(load[0]) != 0.0:
-            F_step, t_on, t_off = (float(v) for v in load)
-            check_range("F_load_step", F_step)
-            check_range("t_load_on", t_on, 0.0, low_open=False)
-            check_range("t_load_off", t_off, t_on)
-            self.load = (F_step, t_on, t_off)
+        self.load = checked_load(load)
         self._loaded_F = 0.0  # the force of the loaded constants kept (0: none yet)
         self._loaded = self.const
         self.reset()
