@@ -27,6 +27,7 @@ from ..model.control import (
 )
 from ..model.params import (
     BENCH_RANGES,
+    COMP_DELAY_MAX,
     EFFECT_RANGES,
     FRICTION_MODELS,
     INTEGER_GAIN_RANGES,
@@ -267,7 +268,8 @@ _BENCH_EFFECT_ROWS = (
     ("R_s", "Pa.s/kg", "Supply droop: pressure lost per kg/s drawn (0: stiff supply)", 0.0,
      _INF),
     ("tau_s", "s", "Time constant of the supply pressure", 0.0, 1e3),
-    ("comp_delay", "", "Computation delay of the control board, samples (0 or 1)", 0, 1),
+    ("comp_delay", "", "Computation delay of the control board, samples (0 or 1 on the bench, "
+     "more for a drift study)", 0, COMP_DELAY_MAX),
     # friction (bench-friction)
     ("friction_model", "", "Friction structure when bench.lugre = 1: 1 = LuGre, 2 = static "
      "Stribeck map, 3 = elasto-plastic (Dupont et al.)", 1, len(FRICTION_MODELS)),

@@ -22,6 +22,7 @@ __all__ = [
     "RealisticEffects",
     "BenchEffects",
     "BENCH_EFFECT_RANGES",
+    "COMP_DELAY_MAX",
     "BENCH_EFFECTS",
     "NEUTRAL_BENCH_EFFECTS",
     "BENCH_EFFECT_GROUPS",
@@ -429,7 +430,9 @@ class BenchEffects(_Validated):
     tau_s : float
         Time constant of the supply pressure [s].
     comp_delay : int
-        Computation delay of the control board in samples, 0 or 1.
+        Computation delay of the control board in samples: 0 or 1 on the bench
+        (docs/bench.md), accepted up to :data:`COMP_DELAY_MAX` (a sweep's delay
+        drift, docs/sweeps.md).
     """
 
     lines: int = 1
@@ -468,8 +471,9 @@ class BenchEffects(_Validated):
     comp_delay: int = 1
 
     def __post_init__(self):
-        for name in ("lines", "thermal", "lugre", "comp_delay"):
+        for name in ("lines", "thermal", "lugre"):
             _check_int(name, getattr(self, name), (0, 1))
+        _check_int("comp_delay", self.comp_delay, tuple(range(COMP_DELAY_MAX + 1)))
         _check_int("spool_order", self.spool_order, (1, 2))
         for name in ("line_L", "line_d", "v_s", "f_spool", "zeta_spool", "tau_s", "F_C"):
             check_range(name, getattr(self, name), 0.0)
@@ -514,6 +518,10 @@ class BenchEffects(_Validated):
         return [name for name, (lo, hi, _) in BENCH_EFFECT_RANGES.items()
                 if not lo <= getattr(self, name) <= hi]
 
+
+#: The longest computation delay of the board a bench plant accepts [samples]: the bench's is
+#: 0 or 1 (docs/bench.md); a sweep's delay drift (docs/sweeps.md) goes further.
+COMP_DELAY_MAX = 4
 
 #: Allowed range of the pre-sliding displacement F_s / sigma0 of the bristle models [m]
 #: (docs/bench.md): a bench whose sigma0 gives one outside is refused.

@@ -14,8 +14,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from .codec import case_config
-from .sweep_cases import Case
+from .sweep_cases import Case, case_plan, drifted
 from .sweep_store import INFRASTRUCTURE
 
 __all__ = ["run_case", "failed_row", "is_infrastructure_failure", "FmuBundle"]
@@ -93,11 +92,13 @@ def run_case(case, fmu_dir):
     try:
         from ..engines.master import co_simulate
 
-        config, coupling = case_config(case.inputs)
+        config, coupling, drift = case_plan(case.inputs)
         if case.inputs.get("commission"):
             from .commission import commissioned
 
             config = commissioned(config)  # the friction identified from a first run
+        # the plant drifts after commissioning; the controller keeps what it was given
+        config = drifted(config, drift)
         metrics = co_simulate(config, fmu_dir, coupling).metrics
         row.update({k: float(v) for k, v in metrics.items()})
         bad = [k for k in _FINITE_METRICS if not math.isfinite(metrics.get(k, math.nan))]

@@ -25,10 +25,20 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 from .codec import COUPLINGS, RUN_DEFAULTS, RUN_KEYS, case_config, coerce, parameter_kind
-from .sweep_cases import SPEC_FORMAT, Case, Expansion, canonical_json, case_id, expand_cases
+from .sweep_cases import (
+    DRIFT_KEYS,
+    SPEC_FORMAT,
+    Case,
+    Expansion,
+    canonical_json,
+    case_id,
+    expand_cases,
+    sweep_key,
+)
 
 __all__ = [
     "SPEC_FORMAT",
+    "DRIFT_KEYS",
     "INVALID_POLICIES",
     "MAX_CASES",
     "COUPLINGS",
@@ -162,7 +172,7 @@ def _parse_grid_axis(key, kind, spec):
 
 def _is_parameter(name):
     try:
-        parameter_kind(name)
+        sweep_key(name)
     except ValueError:
         return False
     return True
@@ -223,7 +233,7 @@ class SweepSpec:
         keys.update(dict.fromkeys((*self.fixed, *self.grid, *self.random)))
         run_first = [k for k in RUN_KEYS if k in keys]
         rest = [k for k in keys if k not in RUN_KEYS]
-        return [(k, parameter_kind(k)[1]) for k in (*run_first, *rest)]
+        return [(k, sweep_key(k)[1]) for k in (*run_first, *rest)]
 
     @property
     def swept(self):
@@ -313,7 +323,7 @@ def parse_spec(data, name="sweep", source=""):
                                    ("random", is_distribution, random)):
         for raw, value in _flatten(data.get(table, {}), table, is_leaf).items():
             try:
-                key, kind = parameter_kind(raw)
+                key, kind = sweep_key(raw)
             except ValueError as exc:
                 raise ValueError(f"[{table}] {exc}") from None
             if key in seen:
@@ -370,6 +380,8 @@ def load_spec(path):
     The cases are ``samples`` x the product of the grid (each draw is combined with every
     grid point, so two laws see the same sampled plants); without ``[random]`` there is one
     case per grid point. A spec of more than :data:`MAX_CASES` (100 000) cases is refused.
+    The drift keys ``drift.p_s``, ``drift.M`` and ``drift.delay`` (:mod:`.sweep_cases`) change
+    the plant between a case's commissioning and its run (``commission = true`` only).
     Parameter names are those of this module's docstring; dotted names may be quoted keys
     or TOML nested tables. Values are SI, pressures absolute [Pa].
 

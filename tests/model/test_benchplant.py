@@ -85,7 +85,7 @@ def test_the_preset_lies_inside_every_documented_range():
     ({"line_L": -1.0}, "parameter line_L = -1.0 is outside the allowed range (0, inf)"),
     ({"F_s": 10.0}, "parameter F_s = 10.0 is outside the allowed range [32, inf)"),
     ({"spool_order": 3}, "parameter spool_order = 3 is not one of 1, 2"),
-    ({"comp_delay": 2}, "parameter comp_delay = 2 is not one of 0, 1"),
+    ({"comp_delay": 5}, "parameter comp_delay = 5 is not one of 0, 1, 2, 3, 4"),
     ({"b_cr_N": 1.0}, "parameter b_cr_N = 1.0 is outside the allowed range (0, 1)"),
     ({"h_wall": math.nan}, "parameter h_wall = nan is outside"),
     ({"hysteresis": 1.5}, "parameter hysteresis = 1.5 is outside the allowed range [0, 1)"),
