@@ -430,6 +430,15 @@ def _metric_bound(text):
     return name, _positive_float(value)
 
 
+def _per_column(text):
+    from .sweep_report import parse_per
+
+    try:
+        return parse_per(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def add_sweep_commands(subparsers):
     """Register ``sweep`` and ``sweep-report`` on the CLI's subparsers.
 
@@ -485,6 +494,12 @@ def add_sweep_commands(subparsers):
                      "the 5, 50 and 95 %% values of the paper's figures per law (and preset, when "
                      "several) and where the "
                      "paper's experimental figure falls (with --plot: band.png)")
+    rep.add_argument("--per", type=_per_column, action="append", default=None,
+                     metavar="COLUMN[:N]", help="also print the fractions (every bound and "
+                     "each alone) per class of an input column (repeatable): per value of a "
+                     "string column or of an integer column of at most 12 values, else per "
+                     "N equal bins between its smallest and largest value (default N = 3), "
+                     "e.g. --per bench_effects.friction_model --per drift.p_s:3")
     rep.add_argument("--json", action="store_true", help="print the summary as JSON")
     rep.set_defaults(func=cmd_sweep_report)
 
@@ -544,22 +559,39 @@ def cmd_sweep_report(args):
     from ..extras import require
 
     require("sweep", "sweep-report")
-    from .sweep_report import band, format_band, format_summary, plot_band, plot_report, summarize
+    from .sweep_report import (
+        band,
+        format_band,
+        format_per,
+        format_summary,
+        plot_band,
+        plot_report,
+        summarize,
+        summarize_per,
+    )
 
     changes = {} if args.bound_mm is None else {"max_pos_error_mm": args.bound_mm}
     changes.update(dict(args.bound or []))
     table = read_results(args.results)
     try:
         groups = summarize(table, changes=changes)
-    except ValueError as exc:  # no row, or a bound on a column the results do not have
+        per = {column: summarize_per(table, column, bins, changes=changes)
+               for column, bins in (args.per or [])}
+    except ValueError as exc:  # no row, a bound or a class on a column the results lack
         raise ValueError(f"{args.results}: {exc}") from None
     rows = band(table) if args.band else None
     if args.json:
-        out = groups if rows is None else {"summary": groups, "band": rows}
+        out = {"summary": groups} if rows is not None or per else groups
+        if per:
+            out["per"] = per
+        if rows is not None:
+            out["band"] = rows
         print(json.dumps(out, indent=2, allow_nan=False, default=str))
     else:
         print(f"{args.results}: {len(table)} cases")
         print(format_summary(groups))
+        for classes in per.values():
+            print(format_per(classes))
         if rows is not None:
             print(format_band(rows))
     if args.plot:

@@ -32,6 +32,8 @@ from .sweep_store import (
 __all__ = ["DEFAULT_BOUNDS", "default_bounds", "score_objective",
            "measure_twisting_bench_activity", "GROUP_COLUMNS",
            "BAND_PERCENTILES", "input_columns", "swept_columns", "summarize", "format_summary",
+           "DEFAULT_BINS", "MAX_CATEGORIES", "parse_per", "classes", "summarize_per",
+           "format_per",
            "band", "format_band", "plot_band", "plot_report"]
 
 #: The paper's result: 3 mm max position error (twisting law, experiment): the default bound
@@ -234,6 +236,149 @@ def summarize(table, bounds=None, changes=None):
     return out
 
 
+#: Bins of a numeric column that ``--per COLUMN`` cuts without ``:N`` (equal widths).
+DEFAULT_BINS = 3
+#: A numeric column of integers with at most this many values is a categorical one.
+MAX_CATEGORIES = 12
+#: The most bins ``--per COLUMN:N`` cuts.
+MAX_BINS = 100
+
+
+def parse_per(text):
+    """``COLUMN`` or ``COLUMN:N`` of ``sweep-report --per``: ``(column, N or None)``.
+
+    >>> parse_per("drift.p_s:3"), parse_per("bench_effects.friction_model")
+    (('drift.p_s', 3), ('bench_effects.friction_model', None))
+    """
+    column, sep, n = text.rpartition(":")
+    if not sep:
+        return text, None
+    try:
+        bins = int(n)
+    except ValueError:
+        bins = 0
+    if not column or not 1 <= bins <= MAX_BINS:
+        raise ValueError(f"--per {text!r}: expected COLUMN or COLUMN:N with N an integer in "
+                         f"[1, {MAX_BINS}] (N equal bins of a numeric column)")
+    return column, bins
+
+
+def _is_numeric(col):
+    return (col.dtype != bool and col.dtype != object and not str(col.dtype).startswith("str")
+            and np.issubdtype(col.dtype, np.number))
+
+
+def _label(v):
+    return f"{v:.4g}"
+
+
+def classes(table, column, bins=None):
+    """The classes of the rows by one input column, as ``sweep-report --per`` makes them.
+
+    A string or boolean column, or an integer column of at most :data:`MAX_CATEGORIES`
+    values, gives one class per value (``bins`` None); any other numeric column, or
+    any numeric column with ``bins`` = N, is cut into N bins of equal width between its
+    smallest and largest value (:data:`DEFAULT_BINS` without N), each ``[low, high)`` but
+    the last, ``[low, high]``. Rows without a value are the class ``none``.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Sweep results.
+    column : str
+        An input column of the results.
+    bins : int, optional
+
+    Returns
+    -------
+    list of (dict, numpy.ndarray)
+        ``({"column", "class", and "low", "high" for a bin}, bool mask of its rows)``, in
+        the order of the values or of the bins; an empty bin is kept (no rows).
+
+    Raises
+    ------
+    ValueError
+        A column the results do not have (the message lists the input columns), or bins
+        of a column that is not numeric.
+    """
+    if column not in table.columns or column not in input_columns(table):
+        raise ValueError(f"the results have no input column {column!r}; input columns: "
+                         f"{', '.join(input_columns(table))}")
+    col = table[column]
+    missing = col.isna().to_numpy()
+    numeric = _is_numeric(col)
+    values = col[~missing]
+    if bins is not None and not numeric:
+        raise ValueError(f"--per {column}:{bins}: the column is not numeric (its classes are "
+                         f"its values: --per {column})")
+    integral = numeric and np.issubdtype(col.dtype, np.integer)
+    out = []
+    if bins is None and (not numeric or (integral and values.nunique() <= MAX_CATEGORIES)):
+        for value in sorted(values.unique(), key=lambda v: (str(type(v)), v)):
+            text = _label(value) if numeric else str(value)
+            out.append(({"column": column, "class": text},
+                        (col == value).to_numpy() & ~missing))
+    else:
+        n = DEFAULT_BINS if bins is None else bins
+        x = col.to_numpy(dtype=float, na_value=np.nan)
+        lo, hi = (float(np.nanmin(x)), float(np.nanmax(x))) if len(values) else (0.0, 0.0)
+        edges = np.linspace(lo, hi, n + 1)
+        for i in range(n):
+            a, b = float(edges[i]), float(edges[i + 1])
+            last = i == n - 1
+            mask = ~missing & (x >= a) & ((x <= b) if last else (x < b))
+            out.append(({"column": column,
+                         "class": f"[{_label(a)}, {_label(b)}{']' if last else ')'}",
+                         "low": a, "high": b}, mask))
+    if missing.any():
+        out.append(({"column": column, "class": "none"}, missing))
+    return out
+
+
+def summarize_per(table, column, bins=None, bounds=None, changes=None):
+    """:func:`summarize` per class of one input column (:func:`classes`).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+    column : str
+    bins : int, optional
+        Equal bins of a numeric column (see :func:`classes`).
+    bounds, changes : dict, optional
+        As :func:`summarize`.
+
+    Returns
+    -------
+    list of dict
+        Per class: ``column``, ``class`` (its value, or its bin ``[low, high)``, with
+        ``low`` and ``high``), ``cases`` (rows of the class with a result), and ``groups``,
+        :func:`summarize` of its rows (one per law, ...; empty for an empty class), whose
+        ``group`` starts with ``{column: class}``.
+    """
+    out = []
+    for info, mask in classes(table, column, bins):
+        sub = table[mask]
+        groups = summarize(sub, bounds, changes) if len(sub) else []
+        for g in groups:
+            g["group"] = {column: info["class"], **g["group"]}
+        out.append({**info, "cases": sum(g["cases"] for g in groups), "groups": groups})
+    return out
+
+
+def format_per(per):
+    """The summary of :func:`summarize_per` as text: the table of :func:`format_summary`
+    for its groups (without the notes the whole summary printed above it), under a line
+    naming the column; an empty class is listed as such."""
+    column = per[0]["column"] if per else "?"
+    lines = [f"  per {column}:"]
+    groups = [g for c in per for g in c["groups"]]
+    lines.append(format_summary(groups, notes=False))
+    empty = [c["class"] for c in per if not c["groups"]]
+    if empty:
+        lines.append(f"  (no case in {', '.join(empty)})")
+    return "\n".join(lines)
+
+
 def _bounds_text(bounds):
     return " and ".join(f"{k} <= {v:.5g} {METRIC_UNITS.get(k, '')}".rstrip()
                         for k, v in bounds.items())
@@ -246,9 +391,11 @@ _SHORT = {"max_pos_error_mm": "pos", "steady_pos_error_mm": "steady",
           "deflection_mm": "defl"}
 
 
-def format_summary(groups):
+def format_summary(groups, notes=True):
     """The summary of :func:`summarize` as an indented text table: per group the fraction
-    within every bound, then (with more than one bound) the fraction within each alone."""
+    within every bound, then (with more than one bound) the fraction within each alone.
+    ``notes`` False leaves out the lines around the table (the bounds, the valve-activity
+    bound, the legend of the columns): a table under a summary that printed them."""
     if not groups:
         return "  no cases"
     texts = list(dict.fromkeys(_bounds_text(g["bounds"]) for g in groups))
@@ -257,11 +404,14 @@ def format_summary(groups):
     else:
         lines = [f"  within bounds ({', '.join(g['group'].values()) or 'all'}): "
                  f"{_bounds_text(g['bounds'])}" for g in groups]
+    if not notes and len(texts) == 1:
+        lines = []
     names = list(dict.fromkeys(k for g in groups for k in g["bounds"]))
     each = names if len(names) > 1 else []
     extra = "".join(f" {_SHORT.get(k, k)[:8]:>8s}" for k in each)
-    lines.append(f"  {'group':<28s} {'cases':>6s} {'failed':>6s} {'within':>6s} {'fraction':>9s}"
-                 f"{extra}   max pos error [mm] median / p95 / max")
+    width = max([28, *(len(", ".join(g["group"].values())) for g in groups)])
+    lines.append(f"  {'group':<{width}s} {'cases':>6s} {'failed':>6s} {'within':>6s} "
+                 f"{'fraction':>9s}{extra}   max pos error [mm] median / p95 / max")
     for g in groups:
         name = ", ".join(g["group"].values()) or "all"
         s = g["max_pos_error_mm"]
@@ -270,8 +420,10 @@ def format_summary(groups):
         per = g.get("fraction_per_bound", {})
         cells = "".join("        -" if k not in per or not np.isfinite(per[k])
                         else f" {100 * per[k]:7.1f}%" for k in each)
-        lines.append(f"  {name:<28s} {g['cases']:6d} {g['failed']:6d} {g['within']:6d} "
+        lines.append(f"  {name:<{width}s} {g['cases']:6d} {g['failed']:6d} {g['within']:6d} "
                      f"{100 * g['fraction_within']:8.1f}%{cells}   {stats}")
+    if not notes:
+        return "\n".join(lines)
     if any(g["bounds"].get(k) == OBJECTIVE_BOUNDS[k] for g in groups
            for k in TWISTING_BENCH_ACTIVITY):
         lines.append("  valve-activity bound: " + ", ".join(
