@@ -599,8 +599,9 @@ def compare(configs=None, scenarios=("tracking", "convergence"), *, engine="refe
 
 
 def default_scenarios(plant="realistic"):
-    """The scenarios ``pneumo-fmu compare`` runs on a plant: all, but the load step on the
-    bench plant, which does not model it.
+    """The scenarios ``pneumo-fmu compare`` runs on a plant by default: all, but the load
+    step on the bench plant (its committed table has tracking and convergence; ``--scenario
+    disturbance`` runs it).
 
     >>> default_scenarios("bench")
     ('tracking', 'convergence')
@@ -686,7 +687,7 @@ def add_compare_command(subparsers):
                      "and --plant bench --out docs/compare-bench --no-plot the bench one")
     cmp.add_argument("--scenario", choices=SCENARIOS, action="append", default=None,
                      help="scenario to run (repeatable; default: all, but disturbance on the "
-                          "bench plant, which does not model the load step)")
+                          "bench plant, whose committed table has tracking and convergence)")
     cmp.add_argument("--engine", choices=("reference", "fmu"), default="reference",
                      help="reference: the monolithic library loop (default); fmu: the FMUs")
     cmp.add_argument("--fmu-dir", default="dist", metavar="DIR",
