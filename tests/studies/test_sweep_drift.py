@@ -120,3 +120,24 @@ def test_a_drifted_delay_delays_the_bench_plant_by_those_samples():
     base = config.make_plant()._split(config.Ts)
     late = drifted(config, {"drift.delay": 3}).make_plant()._split(config.Ts)
     assert late == (base[0] + 3, base[1])
+
+
+@pytest.mark.slow
+def test_the_fmus_run_a_drifted_plant_as_the_reference_engine(fmu_dir):
+    """A delay drift to COMP_DELAY_MAX samples, a heavier mass and a lower supply reach the
+    plant FMU (its bench.comp_delay accepts them) and give the reference engine's run."""
+    from conftest import REL_TOL, relative_errors
+
+    from pneumo_fmu.engines.master import co_simulate
+    from pneumo_fmu.engines.monolithic import simulate_reference
+
+    config = preset_config("continuous", plant="bench", stop_time=1.0)
+    drift = {"drift.p_s": 6e5, "drift.M": 28.0,
+             "drift.delay": COMP_DELAY_MAX - BENCH_EFFECTS.comp_delay}
+    moved = drifted(config, drift)
+    run, ref = co_simulate(moved, fmu_dir, "gauss-seidel"), simulate_reference(moved)
+    errors = relative_errors(run.data, ref.data)
+    worst = max(errors, key=errors.get)
+    assert errors[worst] <= REL_TOL, f"{worst}: relative error {errors[worst]:.3g}"
+    assert ref.metrics["max_pos_error_mm"] != simulate_reference(config).metrics[
+        "max_pos_error_mm"]
