@@ -37,7 +37,7 @@ import numpy as np
 from pneumo_fmu.engines.monolithic import simulate_reference
 from pneumo_fmu.model.metrics import OBJECTIVE_BOUNDS, within_bounds
 from pneumo_fmu.studies.codec import gains_with
-from pneumo_fmu.studies.commission import commission_report
+from pneumo_fmu.studies.commission import commission_report, commissioned_gains
 from pneumo_fmu.studies.sweep_spec import case_config, expand_cases, load_spec
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -50,8 +50,11 @@ SHORT = {"max_pos_error_mm": "mm", "max_pressure_error_bar": "bar", "tv_uP_V_per
 KEYS = ("max_pos_error_mm", "steady_pos_error_mm", "max_pressure_error_bar", "tv_uP_V_per_s",
         "tv_uN_V_per_s")
 
-#: name: (friction, delay, gains written as they are)
+#: name: (friction, delay, gains written as they are), or "commissioned": the gains of
+#: ``commissioned_gains``, what commissioning writes now
 CANDIDATES = {
+    "commissioned": "commissioned",
+    # what commissioning wrote before (the LuGre model, the measured delay, allocation)
     "current": ("lugre", "measured", {"allocate": 1.0, "obs_omega": 60.0, "L_y": 100.0}),
     "lugre-noalloc": ("lugre", "measured", {"allocate": 0.0, "obs_omega": 60.0, "L_y": 100.0}),
     "lugre-noalloc-keepdelay": ("lugre", "keep", {"allocate": 0.0, "obs_omega": 60.0,
@@ -127,6 +130,8 @@ def _commission(args):
 
 def candidate_gains(config, found, candidate):
     """The gains ``candidate`` (a value of :data:`CANDIDATES`) makes from ``found``."""
+    if candidate == "commissioned":  # what commission.py writes
+        return commissioned_gains(config.gains, found["fit"], found["delay"])
     friction, delay, rest = candidate
     fit = found["fit"]
     changes = {}

@@ -5,9 +5,13 @@ bench effects the breakaway force spreads 2x, the Coulomb force 3x, the Stribeck
 10x and the bristle stiffness 100x, and with the nominal values in its model the preset
 ``continuous`` keeps 79 % of the uncertain benches within 3 mm (docs/bench.md). Commissioning
 runs the controller once on the bench as it is, identifies a LuGre model from that run's
-measurements (:func:`identify_lugre`), and returns the gains that put it in the observer
-(``lugre_*``), with the input delay it measures (:func:`stroke_test`) and the allocation of
-a saturated u_N to u_P (``allocate``).
+measurements (:func:`identify_lugre`), and returns the gains of :func:`commissioned_gains`:
+the identified Coulomb force as the observer's friction on its estimated velocity
+(``obs_F_c``), half the input delay it measures (:func:`stroke_test`) as ``obs_delay``, and
+the quiet gains of :data:`RETUNED`. The whole LuGre model in the observer tracks better but
+its force rate in the jerk feedforward, the measured delay and the allocation of a
+saturated u_N make the valves busy and give up the pressure (docs/bench.md,
+"Commissioning").
 
 The identification is an equation-error fit on the force balance of the rod. With the
 measured position y, pressures p_P, p_N and a Savitzky-Golay filter S (cubic, ``window``
@@ -33,8 +37,8 @@ dissipativity bound sigma2 F_C / (F_s - F_C). :func:`commission_report` refuses 
 
 Commissioning also measures the supply pressure and the input delay of the bench from its
 response to a stroke (:func:`stroke_test`), not from its parameters: the supply sets the
-controller's nominal p_s (the range its valve model and pressure law work in), the delay the
-observer's ``obs_delay``.
+controller's nominal p_s (the range its valve model and pressure law work in), half the
+delay the observer's ``obs_delay`` (:data:`DELAY_FRACTION`).
 """
 
 from __future__ import annotations
@@ -49,19 +53,27 @@ from ..model.control import lugre_step
 from ..model.params import LUGRE_PRESET, check_range
 from .codec import gains_with
 
-__all__ = ["COMMISSIONED_GAINS", "RETUNED", "PRESLIDING_RANGE", "DISSIPATIVITY_MARGIN",
-           "MAX_RELATIVE_RESIDUAL", "AT_BOUND", "CommissioningError", "FrictionFit",
-           "Commissioning", "fit_lugre", "identify_lugre", "dissipative_sigma1", "line_delay",
-           "response_delay", "stroke_test", "commission_report", "commission", "commissioned"]
+__all__ = ["COMMISSIONED_GAINS", "RETUNED", "DELAY_FRACTION", "PRESLIDING_RANGE",
+           "DISSIPATIVITY_MARGIN", "MAX_RELATIVE_RESIDUAL", "AT_BOUND", "CommissioningError",
+           "FrictionFit", "Commissioning", "fit_lugre", "identify_lugre", "dissipative_sigma1",
+           "line_delay", "response_delay", "stroke_test", "commissioned_gains",
+           "commission_report", "commission", "commissioned"]
 
-#: Gains a commissioned controller retunes: with the friction in its model the observer's d^
-#: has less to follow, and a slower observer (60 instead of 80 rad/s) with a stiffer
-#: position law (L_y 100 instead of 70 m/s4) keeps the valve activity of the uncommissioned
-#: preset (docs/bench.md, "Commissioning").
-RETUNED = MappingProxyType({"obs_omega": 60.0, "L_y": 100.0})
-#: The gains :func:`commission` sets.
-COMMISSIONED_GAINS = ("lugre_sigma0", "lugre_F_C", "lugre_F_s", "lugre_v_s", "lugre_sigma1",
-                      "lugre_sigma2", "obs_delay", "allocate", *RETUNED)
+#: Gains a commissioned controller retunes, whatever was measured: with the identified
+#: Coulomb force in its prediction the observer keeps its 80 rad/s, the position law a softer
+#: L_y (40 instead of 70 m/s4), no start-of-motion window and no allocation of a saturated
+#: u_N (which gives up the pressure reference). Found by experiments/commission_objective.py
+#: on the bench preset at noise seeds 0-5 and 40 uncertain benches (docs/bench.md,
+#: "Commissioning").
+RETUNED = MappingProxyType({"obs_omega": 80.0, "L_y": 40.0, "start_window": 0.0,
+                            "allocate": 0.0})
+#: The gains :func:`commission` sets; the others stay the configuration's.
+COMMISSIONED_GAINS = ("obs_F_c", "obs_F_ff", "lugre_sigma0", "obs_delay", *RETUNED)
+#: Fraction of the measured input delay written as ``obs_delay`` [-]: the stroke test's delay
+#: counts the lag of the lines' node and gas column, which a pure delay in the observer's
+#: prediction overcompensates (on the bench preset, 9 measured samples as ``obs_delay`` give
+#: TV u_N 321 V/s, half of them 128 V/s).
+DELAY_FRACTION = 0.5
 
 #: Physical range of the pre-sliding displacement F_s / sigma0 of a cylinder's seals [m]:
 #: the identified sigma0 is bounded to F_s / 200 um .. F_s / 10 um.
@@ -429,6 +441,40 @@ def stroke_test(config, max_time=3.0, hold=0.3):
     return float(m[-50:, 2].mean()), delay
 
 
+def commissioned_gains(gains, friction, delay):
+    """The gains commissioning writes on top of ``gains``: the gains of
+    :data:`COMMISSIONED_GAINS`, the others as they are.
+
+    - ``obs_F_c`` = the identified Coulomb force ``friction["lugre_F_C"]``, on the observer's
+      estimated velocity, with ``obs_F_ff`` = 0 and ``lugre_sigma0`` = 0 (no LuGre model:
+      its force rate in the jerk feedforward makes u_N busy);
+    - ``obs_delay`` = ``round(DELAY_FRACTION * delay)`` (``gains``' own when ``delay`` is 0);
+    - the gains of :data:`RETUNED`.
+
+    Parameters
+    ----------
+    gains : ControllerGains
+        The configuration's gains.
+    friction : dict
+        The identified friction (:attr:`FrictionFit.gains`): ``lugre_F_C`` [N].
+    delay : int
+        The measured input delay (:func:`stroke_test`) [samples].
+
+    Returns
+    -------
+    ControllerGains
+
+    >>> from pneumo_fmu.model.params import ControllerGains
+    >>> g = commissioned_gains(ControllerGains(lambda_=61.0), {"lugre_F_C": 33.0}, 9)
+    >>> g.obs_F_c, g.obs_delay, g.L_y, g.lambda_
+    (33.0, 4, 40.0, 61.0)
+    """
+    changes = {"obs_F_c": float(friction["lugre_F_C"]), "obs_F_ff": 0.0, "lugre_sigma0": 0.0}
+    if delay:
+        changes["obs_delay"] = int(round(DELAY_FRACTION * delay))
+    return gains_with(gains, {**changes, **RETUNED})
+
+
 @dataclasses.dataclass(frozen=True)
 class Commissioning:
     """What :func:`commission_report` found.
@@ -468,10 +514,10 @@ def commission_report(config, force=False, max_residual=MAX_RELATIVE_RESIDUAL):
 
     Measures the supply pressure and the input delay (:func:`stroke_test`), runs ``config``
     once in the reference engine (the commissioning run), identifies the plant's friction
-    from its measurements (:func:`fit_lugre`) and makes the gains: that friction in the
-    observer, the measured delay as ``obs_delay`` (the gains' own when it is 0),
-    ``allocate`` = 1 and the gains of :data:`RETUNED`; the nominal bench takes the measured
-    supply.
+    from its measurements (:func:`fit_lugre`) and makes the gains of
+    :func:`commissioned_gains`: the identified Coulomb force in the observer, half the
+    measured delay as ``obs_delay`` (the gains' own when it is 0) and the gains of
+    :data:`RETUNED`; the nominal bench takes the measured supply.
 
     Parameters
     ----------
@@ -515,10 +561,7 @@ def commission_report(config, force=False, max_residual=MAX_RELATIVE_RESIDUAL):
         raise CommissioningError(f"commissioning refused: {problems[0]}{more}; a longer run "
                                  "excites the friction better (--commission-force, or "
                                  "force=True, keeps the gains)")
-    gains = dict(fit.gains)
-    if delay:
-        gains["obs_delay"] = delay
-    gains = gains_with(config.gains, {"allocate": 1.0, **gains, **RETUNED})
+    gains = commissioned_gains(config.gains, fit.gains, delay)
     return Commissioning(gains=gains, nominal=nominal, fit=fit, supply=supply, delay=delay,
                          problems=problems)
 

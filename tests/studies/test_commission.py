@@ -1,6 +1,7 @@
 """Commissioning: the LuGre friction identified from one run, the observer's LuGre model, the
 allocation of a saturated u_N, and the commissioned controller in the FMUs, sweeps and CLI."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -10,12 +11,14 @@ from conftest import ROOT
 from pneumo_fmu.engines.monolithic import simulate_reference
 from pneumo_fmu.model import control
 from pneumo_fmu.model.config import preset_config
-from pneumo_fmu.model.metrics import OBJECTIVE_BOUNDS
+from pneumo_fmu.model.metrics import OBJECTIVE_BOUNDS, within_bounds
 from pneumo_fmu.model.params import BENCH_EFFECTS, ControllerGains
 from pneumo_fmu.studies.commission import (
     COMMISSIONED_GAINS,
+    RETUNED,
     commission,
     commissioned,
+    commissioned_gains,
     identify_lugre,
     line_delay,
 )
@@ -75,21 +78,46 @@ def test_commissioning_needs_the_observer():
 
 
 @pytest.mark.slow
-def test_the_commissioned_controller_keeps_an_off_nominal_bench(off_nominal_bench):
-    """Within the paper's 3 mm where the preset is not, but not within the whole objective:
-    on the physical bench the commissioned gains pay the position with the pressure and the
-    valve activity (docs/bench.md)."""
+def test_the_commissioned_controller_meets_the_whole_objective_on_the_bench_preset():
+    """The preset misses TV u_N (224 V/s); commissioned, every bound holds (1.86 mm,
+    0.043 bar, TV 11.5 / 133 V/s; docs/bench.md)."""
+    config = preset_config("continuous", plant="bench")
+    before = simulate_reference(config).metrics
+    after_config = commissioned(config)
+    after = simulate_reference(after_config).metrics
+    assert not within_bounds(before, OBJECTIVE_BOUNDS)["all"]
+    assert within_bounds(after, OBJECTIVE_BOUNDS) == dict.fromkeys(
+        [*OBJECTIVE_BOUNDS, "all"], True), after
+    g = after_config.gains
+    # the identified Coulomb force on the estimate, no LuGre model, no allocation, half the
+    # measured 9 samples of delay
+    assert g.obs_F_c == pytest.approx(BENCH_EFFECTS.F_C, rel=0.05) and g.obs_F_ff == 0.0
+    assert g.lugre_sigma0 == 0.0 and g.allocate is False and g.obs_delay == 4
+
+
+@pytest.mark.slow
+def test_the_commissioned_controller_on_an_off_nominal_bench_is_quiet_not_precise(
+        off_nominal_bench):
+    """The price of quiet gains: on a bench with 3.7x stiction the commissioned controller
+    keeps the valve activity (TV 11.5 / 137 V/s) but neither the position (7.7 mm, against
+    3.6 uncommissioned and 1.4 with the LuGre model of the previous commissioning) nor the
+    pressure (0.066 bar; docs/bench.md)."""
     before = simulate_reference(off_nominal_bench).metrics
-    config = commissioned(off_nominal_bench)
-    after = simulate_reference(config).metrics
-    assert config.gains.allocate == 1.0 and config.gains.lugre_sigma0 > 0.0
-    # measured 9 samples: more than the command path's dead time (board + L / c, 5), the
-    # lines' node and gas column add the lag of their fill
-    assert config.gains.obs_delay > line_delay(off_nominal_bench)
-    assert before["max_pos_error_mm"] > 3.0  # 3.60 mm with the nominal friction
-    assert after["max_pos_error_mm"] < 3.0  # 1.37 mm
-    assert after["max_pressure_error_bar"] > OBJECTIVE_BOUNDS["max_pressure_error_bar"]  # 1.72
-    assert after["tv_uN_V_per_s"] > OBJECTIVE_BOUNDS["tv_uN_V_per_s"]  # 1112 V/s
+    after = simulate_reference(commissioned(off_nominal_bench)).metrics
+    assert before["tv_uN_V_per_s"] > OBJECTIVE_BOUNDS["tv_uN_V_per_s"]  # 404 V/s
+    ok = within_bounds(after, OBJECTIVE_BOUNDS)
+    assert ok["tv_uP_V_per_s"] and ok["tv_uN_V_per_s"] and not ok["max_pressure_error_bar"]
+    assert after["max_pos_error_mm"] > before["max_pos_error_mm"] > 3.0  # 7.71 and 3.60 mm
+
+
+def test_commissioning_writes_its_gains_and_keeps_the_others():
+    base = ControllerGains(lambda_=61.0, obs_delay=3, obs_F_ff=30.0, lugre_sigma0=8e5,
+                           allocate=True, start_window=0.25, obs_omega_start=140.0)
+    g = commissioned_gains(base, {"lugre_F_C": 33.0, "lugre_F_s": 80.0}, 9)
+    assert (g.obs_F_c, g.obs_F_ff, g.lugre_sigma0, g.obs_delay) == (33.0, 0.0, 0.0, 4)
+    assert all(getattr(g, n) == v for n, v in RETUNED.items())
+    assert g.replace(**{n: getattr(base, n) for n in COMMISSIONED_GAINS}) == base
+    assert commissioned_gains(base, {"lugre_F_C": 33.0}, 0).obs_delay == 3  # none measured
 
 
 def test_lugre_step_is_stable_where_euler_is_not():
@@ -127,7 +155,10 @@ def test_bad_friction_gains_are_refused(changes, match):
 
 @pytest.mark.slow
 def test_the_controller_state_holds_the_bristles(off_nominal_bench):
-    config = commissioned(off_nominal_bench)
+    found = identify_lugre(simulate_reference(off_nominal_bench).data,
+                           off_nominal_bench.nominal, off_nominal_bench.Ts)
+    config = dataclasses.replace(off_nominal_bench,
+                                 gains=off_nominal_bench.gains.replace(**found))
     ctrl = config.make_controller()
     plant = config.make_plant()
     ref = (0.0, 0.05, 0.0, 0.0, 3e5, 0.0)  # moving: the bristles deflect
@@ -188,14 +219,14 @@ def test_cli_simulate_commission_prints_the_gains(capsys):
                  "bench", "--stop-time", "3", "--commission", "--json", *physical]) == 0
     out, err = capsys.readouterr()
     assert "commissioning: measured supply 6.9" in err and "at a bound: none" in err
-    assert "commissioned gains: --gain lugre_sigma0=" in err
+    assert "commissioned gains: --gain obs_F_c=32." in err  # the identified F_C (32 N)
     assert all(f"--gain {n}=" in err for n in COMMISSIONED_GAINS)
     assert np.isfinite(__import__("json").loads(out)["max_pos_error_mm"])
     assert main(["simulate", "--engine", "reference", "--preset", "continuous", "--plant",
                  "bench", "--stop-time", "3", "--commission", "--gain", "obs_omega=70",
                  *physical]) == 0
     err = capsys.readouterr().err
-    assert "--gain obs_omega=70 " in err and "--gain obs_omega=60" not in err  # --gain wins
+    assert "--gain obs_omega=70 " in err and "--gain obs_omega=80" not in err  # --gain wins
 
 
 def test_cli_commission_without_the_observer_is_a_usage_error(capsys):
