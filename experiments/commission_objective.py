@@ -97,6 +97,18 @@ CANDIDATES.update({
     "best-half": ("c", "half", _QUIET),
     "best-half-L30": ("c", "half", {**_QUIET, "L_y": 30.0}),
 })
+#: a longer delay holds the rest better (steady-state 0.12 mm at the whole measured delay)
+#: but makes u_N busier: with a slower observer?
+for _x in ("x0.75", "x1"):
+    for _w in (50.0, 60.0, 70.0):
+        for _ly in (30.0, 40.0):
+            CANDIDATES[f"ss-{_x}-w{_w:g}-L{_ly:g}"] = ("c", _x, {**_QUIET, "obs_omega": _w,
+                                                               "L_y": _ly})
+for _x in ("x0.6", "x0.65", "x0.7"):
+    for _w in (55.0, 60.0, 65.0):
+        for _ly in (40.0, 50.0):
+            CANDIDATES[f"ss-{_x}-w{_w:g}-L{_ly:g}"] = ("c", _x, {**_QUIET, "obs_omega": _w,
+                                                               "L_y": _ly})
 
 
 def bench_cases(draws):
@@ -147,6 +159,8 @@ def candidate_gains(config, found, candidate):
         changes["obs_delay"] = found["delay"]
     elif delay == "half" and found["delay"]:  # half the measured response delay
         changes["obs_delay"] = int(round(found["delay"] / 2))
+    elif delay.startswith("x") and found["delay"]:  # "x0.75": 0.75 x the measured delay
+        changes["obs_delay"] = int(round(float(delay[1:]) * found["delay"]))
     changes.update(rest)
     return gains_with(config.gains, changes)
 

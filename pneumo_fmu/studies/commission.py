@@ -72,7 +72,7 @@ COMMISSIONED_GAINS = ("obs_F_c", "obs_F_ff", "lugre_sigma0", "obs_delay", *RETUN
 #: Fraction of the measured input delay written as ``obs_delay`` [-]: the stroke test's delay
 #: counts the lag of the lines' node and gas column, which a pure delay in the observer's
 #: prediction overcompensates (on the bench preset, 9 measured samples as ``obs_delay`` give
-#: TV u_N 321 V/s, half of them 128 V/s).
+#: TV u_N 313 V/s, half of them 133 V/s).
 DELAY_FRACTION = 0.5
 
 #: Physical range of the pre-sliding displacement F_s / sigma0 of a cylinder's seals [m]:
