@@ -2,12 +2,13 @@
 identification finds each bench's friction, in the reference engine.
 
 Each draw of ``examples/bench-uncertainty-continuous.toml`` is commissioned
-(``pneumo_fmu.studies.commission.commission``: a first run of the preset, the LuGre friction
-identified from it) and run again with the commissioned gains. ``--gain NAME=V`` changes
-those gains after commissioning (the retuning table of docs/bench.md).
+(``pneumo_fmu.studies.commission.commission_report``, forced: a stroke test, a first run of
+the preset, the LuGre friction identified from it) and run again with the commissioned gains
+and the measured supply. ``--gain NAME=V`` changes those gains after commissioning. The
+whole objective over the draws: ``commission_objective.py``.
 
     python experiments/commission_sweep.py                                  # about 2.5 min
-    python experiments/commission_sweep.py --gain obs_omega=80 --gain L_y=70
+    python experiments/commission_sweep.py --gain obs_omega=70 --gain L_y=50
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from sweep_floor import BOUND_MM, _cases
 
 from pneumo_fmu.engines.monolithic import simulate_reference
 from pneumo_fmu.studies.codec import gains_with
-from pneumo_fmu.studies.commission import commission
+from pneumo_fmu.studies.commission import commission_report
 from pneumo_fmu.studies.sweep_spec import case_config
 
 IDENTIFIED = ("F_C", "F_s", "v_s", "sigma0")
@@ -30,10 +31,12 @@ IDENTIFIED = ("F_C", "F_s", "v_s", "sigma0")
 def _run(args):
     inputs, changes = args
     config, _ = case_config(inputs)
-    gains = gains_with(commission(config), changes)
-    metrics = simulate_reference(dataclasses.replace(config, gains=gains)).metrics
+    found = commission_report(config, force=True)
+    gains = gains_with(found.gains, changes)
+    metrics = simulate_reference(dataclasses.replace(config, gains=gains,
+                                                     nominal=found.nominal)).metrics
     truth = config.plant_bench_effects()
-    ratios = [getattr(gains, f"lugre_{n}") / getattr(truth, n) for n in IDENTIFIED]
+    ratios = [found.fit.gains[f"lugre_{n}"] / getattr(truth, n) for n in IDENTIFIED]
     return metrics["max_pos_error_mm"], metrics["tv_uN_V_per_s"], *ratios
 
 
