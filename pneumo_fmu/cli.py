@@ -195,9 +195,10 @@ def build_parser():
     sim.add_argument("--commission", action="store_true",
                      help="commission the controller on the plant first: a stroke test that "
                      "measures the supply pressure and the input delay, then one run in the "
-                     "reference engine, from which the plant's friction is identified into "
-                     "the observer (with the lines' delay and the allocation of a saturated "
-                     "u_N); the fit and the commissioned gains are printed to standard error, "
+                     "reference engine, from which the plant's friction is identified: its "
+                     "Coulomb force goes into the observer, with half the measured delay "
+                     "and quiet gains; the fit and the commissioned gains are printed to "
+                     "standard error, "
                      "an explicit --gain overrides them, and a fit that cannot be trusted exits "
                      "with status 1")
     sim.add_argument("--commission-force", action="store_true",
