@@ -360,7 +360,8 @@ def _preset(name, description, options=None, gains=None):
 #: residual left by the nominal equivalent control and Levant's estimate of the unmodelled
 #: acceleration), the super-twisting pressure law, equivalent control and Levant's
 #: differentiator with the nominal model as its known part. ``continuous`` is the continuous
-#: position law of docs/controller.md.
+#: position law of docs/controller.md; ``holding`` is ``continuous`` with the rest hold of
+#: :mod:`pneumo_fmu.model.control.hold`.
 PRESETS = MappingProxyType({p.name: p for p in (
     _preset("paper", "the paper: twisting (34) or prescribed law (35)-(36), SMC (33)"),
     _preset(
@@ -383,6 +384,19 @@ PRESETS = MappingProxyType({p.name: p for p in (
         {"lambda_": 60.0, "c_sigma": 60.0, "L_y": 70.0, "obs_omega": 80.0, "obs_F_c": 0.0,
          "obs_v_c": 0.01, "obs_F_ff": 30.0, "obs_v_ff": 3e-3, "start_window": 0.25,
          "obs_omega_start": 140.0, "L_y_start": 400.0, "obs_delay": 3},
+    ),
+    _preset(
+        "holding",
+        "continuous with a rest hold: while the reference is at rest and the position error "
+        "is within 0.3 mm, the position law's switching part is dropped and the integral "
+        "actions (its integral term, the observer's d^) freeze, until the error leaves "
+        "0.9 mm or the reference moves",
+        {"law": "super-twisting", "pressure_law": "super-twisting", "equivalent_control": True,
+         "observer": "high-gain"},
+        {"lambda_": 60.0, "c_sigma": 60.0, "L_y": 70.0, "obs_omega": 80.0, "obs_F_c": 0.0,
+         "obs_v_c": 0.01, "obs_F_ff": 30.0, "obs_v_ff": 3e-3, "start_window": 0.25,
+         "obs_omega_start": 140.0, "L_y_start": 400.0, "obs_delay": 3, "hold_band": 3e-4,
+         "hold_release": 9e-4},
     ),
 )})
 

@@ -4,8 +4,9 @@
 the command line, the sweep specs and the FMU parameters use. :data:`GAIN_GROUPS` splits them
 by meaning: the laws' gains (:class:`LawGains`: the paper's (20), (33)-(36) and those of the
 continuous laws), the estimators' settings (:class:`EstimatorSettings`: the differentiators,
-the observer and its start-of-motion window) and the observer's friction model
-(:class:`FrictionModel`: the Coulomb feedforward and the LuGre model), plus the flag
+the observer and its start-of-motion window), the observer's friction model
+(:class:`FrictionModel`: the Coulomb feedforward and the LuGre model) and the rest hold
+(:class:`RestHold`: the band at rest where the integral actions freeze), plus the flag
 ``allocate`` of the decoupling. Each field and each check is defined once, here.
 """
 
@@ -16,8 +17,8 @@ from types import MappingProxyType
 
 from .checks import Validated, check_range
 
-__all__ = ["INTEGER_GAIN_RANGES", "LUGRE_PRESET", "GAIN_GROUPS", "ControllerGains", "LawGains",
-           "EstimatorSettings", "FrictionModel"]
+__all__ = ["INTEGER_GAIN_RANGES", "LUGRE_PRESET", "GAIN_GROUPS", "HOLD_BAND_MAX",
+           "ControllerGains", "LawGains", "EstimatorSettings", "FrictionModel", "RestHold"]
 
 #: The integer gains of :class:`ControllerGains` and their allowed ranges (bounds included):
 #: ``{name: (low, high)}``.
@@ -30,6 +31,10 @@ INTEGER_GAIN_RANGES = MappingProxyType({"diff_order": (1, 5), "obs_delay": (0, 5
 LUGRE_PRESET = MappingProxyType({"F_s": 82.0, "F_C": 32.0, "v_s": 0.018, "sigma0": 860000.0,
                                  "sigma1": 2.1, "sigma2": 73.0})
 
+#: Upper bound of the rest hold's bands ``hold_band`` and ``hold_release`` [m]: a tenth of the
+#: tracking reference's 125 mm moves; a band wider than that is no rest hold.
+HOLD_BAND_MAX = 0.0125
+
 
 #: The fields of each group of :class:`ControllerGains`, by meaning (``allocate``, the
 #: decoupling's flag, is in none).
@@ -40,6 +45,7 @@ GAIN_FIELDS = MappingProxyType({
                    "start_window", "obs_omega_start", "obs_delay"),
     "friction": ("obs_F_c", "obs_v_c", "obs_F_ff", "obs_v_ff", "lugre_sigma0", "lugre_F_C",
                  "lugre_F_s", "lugre_v_s", "lugre_sigma1", "lugre_sigma2"),
+    "hold": ("hold_band", "hold_release"),
 })
 
 
@@ -98,7 +104,16 @@ def _check_friction(g):
     check_range("lugre_sigma2", g.lugre_sigma2, 0.0, low_open=False)
 
 
-_CHECKS = {"laws": _check_laws, "estimators": _check_estimators, "friction": _check_friction}
+def _check_hold(g):
+    check_range("hold_band", g.hold_band, 0.0, HOLD_BAND_MAX, low_open=False)
+    check_range("hold_release", g.hold_release, 0.0, HOLD_BAND_MAX)
+    if g.hold_band > 0.0 and not g.hold_release > g.hold_band:
+        raise ValueError(f"parameter hold_release = {g.hold_release!r} must exceed "
+                         f"hold_band = {g.hold_band!r} (the hysteresis of the rest hold)")
+
+
+_CHECKS = {"laws": _check_laws, "estimators": _check_estimators, "friction": _check_friction,
+           "hold": _check_hold}
 
 
 @dataclass(frozen=True)
@@ -189,6 +204,18 @@ class ControllerGains(Validated):
         Its Stribeck velocity [m/s].
     lugre_sigma1, lugre_sigma2 : float
         Its bristle damping and viscous coefficient [N.s/m].
+    hold_band : float
+        Band of the rest hold [m], in [0, 0.0125] (0: no hold, default). While the reference
+        is at rest (desired velocity 0) and the measured position error |y - y_d| is inside
+        it, the hold engages: the position law's switching part (its integral term
+        included) is dropped and that integral frozen, and the observer's estimate d^ of the
+        unmodelled acceleration is frozen, so that u_N keeps the force balance the observer
+        estimated instead of winding up against stiction (the stick-slip hunting of a dwell)
+        or chasing the sensors' noise (:mod:`pneumo_fmu.model.control.hold`).
+    hold_release : float
+        Wider band that releases the hold [m], in (hold_band, 0.0125] when hold_band > 0: the
+        hold lasts until the error leaves it or the reference starts moving (the hysteresis
+        keeps the hold from chattering on the edge of hold_band). Default 0.9 mm.
     allocate : bool
         True (or 1): when the position row of (27) asks u_N for more than its saturation, u_N stays
         saturated and u_P takes the rest of the row, giving up the pressure reference for as
@@ -199,9 +226,9 @@ class ControllerGains(Validated):
     The flat names are the public ones (``--gain NAME=V``, sweep keys ``gains.NAME``, FMU
     parameters): ``ControllerGains(**flat)`` and ``dataclasses.replace(gains, NAME=V)`` take
     them. The flags accept 0 and 1 (an FMU Real, a command-line value) and hold a bool. The
-    three groups of :data:`GAIN_GROUPS` are views of the same fields: :attr:`laws`,
-    :attr:`estimators` and :attr:`friction` (validated dataclasses of their own), and
-    :meth:`from_groups` builds the flat gains back from them.
+    four groups of :data:`GAIN_GROUPS` are views of the same fields: :attr:`laws`,
+    :attr:`estimators`, :attr:`friction` and :attr:`hold` (validated dataclasses of their
+    own), and :meth:`from_groups` builds the flat gains back from them.
     """
 
     lambda_: float = 20.0
@@ -235,6 +262,8 @@ class ControllerGains(Validated):
     lugre_v_s: float = LUGRE_PRESET["v_s"]
     lugre_sigma1: float = LUGRE_PRESET["sigma1"]
     lugre_sigma2: float = LUGRE_PRESET["sigma2"]
+    hold_band: float = 0.0
+    hold_release: float = 9e-4
     allocate: bool = False
 
     def __post_init__(self):
@@ -257,19 +286,24 @@ class ControllerGains(Validated):
         """The observer's friction model, a :class:`FrictionModel`."""
         return self._group("friction")
 
+    @property
+    def hold(self):
+        """The rest hold, a :class:`RestHold`."""
+        return self._group("hold")
+
     def _group(self, name):
         return GAIN_GROUPS[name](**{f: getattr(self, f) for f in GAIN_FIELDS[name]})
 
     @classmethod
-    def from_groups(cls, laws=None, estimators=None, friction=None, allocate=False):
-        """The flat gains of three groups (each None: its defaults) and the flag allocate.
+    def from_groups(cls, laws=None, estimators=None, friction=None, allocate=False, hold=None):
+        """The flat gains of the groups (each None: its defaults) and the flag allocate.
 
         >>> g = ControllerGains.from_groups(laws=LawGains(lambda_=30.0), allocate=True)
         >>> g.lambda_, g.allocate, g.laws == LawGains(lambda_=30.0)
         (30.0, True, True)
         """
         flat = {"allocate": allocate}
-        for group in (laws, estimators, friction):
+        for group in (laws, estimators, friction, hold):
             if group is not None:
                 flat.update(group.as_dict())
         return cls(**flat)
@@ -281,7 +315,8 @@ def _group_class(name, doc):
     by_name = {f.name: f for f in fields(ControllerGains)}
     check = _CHECKS[name]
     cls = make_dataclass(
-        {"laws": "LawGains", "estimators": "EstimatorSettings", "friction": "FrictionModel"}[name],
+        {"laws": "LawGains", "estimators": "EstimatorSettings", "friction": "FrictionModel",
+         "hold": "RestHold"}[name],
         [(n, by_name[n].type, field(default=by_name[n].default)) for n in GAIN_FIELDS[name]],
         bases=(Validated,), frozen=True, namespace={"__post_init__": lambda self: check(self)})
     cls.__module__ = __name__
@@ -297,6 +332,9 @@ EstimatorSettings = _group_class("estimators", "The estimators' settings: the "
                                                "start-of-motion window.")
 FrictionModel = _group_class("friction", "The observer's friction model: the Coulomb "
                                          "feedforward and the LuGre model.")
+RestHold = _group_class("hold", "The rest hold: the band at rest inside which the position "
+                                "law's switching part is dropped and the integral actions "
+                                "freeze, and the wider band that releases it.")
 #: The groups of :class:`ControllerGains` by name (the names of its properties).
 GAIN_GROUPS = MappingProxyType({"laws": LawGains, "estimators": EstimatorSettings,
-                                "friction": FrictionModel})
+                                "friction": FrictionModel, "hold": RestHold})

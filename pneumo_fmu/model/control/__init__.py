@@ -12,6 +12,7 @@ One concept per module:
   gains and integral term;
 - :mod:`.estimation`: the estimators as objects (differentiators, model observer, motion
   clock), each owning its state;
+- :mod:`.hold`: the rest hold, where the integral actions freeze at rest inside a band;
 - :mod:`.controller`: :class:`SlidingModeController`, the sampled controller, and
   :func:`twin_refusal`, which decides where its compiled twin runs;
 - :mod:`.tuning`: the gains' sufficient conditions and the bounds they need.
@@ -45,6 +46,7 @@ from .feedback import (
     lie_derivatives,
     sgn,
 )
+from .hold import RestHoldState, rest_hold
 from .laws import (
     CTA_COEFFICIENTS,
     continuous_twisting,
@@ -119,6 +121,8 @@ __all__ = [
     "observer_friction",
     "SlidingModeController",
     "twin_refusal",
+    "rest_hold",
+    "RestHoldState",
     "check_gains",
     "estimate_bounds",
     "estimate_perturbation_rate",

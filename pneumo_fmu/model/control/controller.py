@@ -21,6 +21,7 @@ from .feedback import (
     decouple,
     feedback_A,
 )
+from .hold import RestHoldState
 from .options import OPTIONS
 from .switching import (
     FirstOrderPressure,
@@ -40,7 +41,7 @@ __all__ = ["SlidingModeController", "twin_refusal"]
 #: The keys of :meth:`SlidingModeController.get_state`, in their order (the serialised FMU
 #: state); a key that no chosen part owns keeps the value it was reset or restored to.
 STATE_KEYS = ("v_prev", "a_est", "started", "outputs", "z_st", "z_diff", "eta", "x_obs",
-              "v_d_prev", "since_start", "u_pending", "z_fr", "F_fr", "dF_fr")
+              "v_d_prev", "since_start", "u_pending", "z_fr", "F_fr", "dF_fr", "held")
 
 
 class SlidingModeController:
@@ -98,6 +99,9 @@ class SlidingModeController:
         The model observer (None without one).
     clock : MotionClock or None
         The start-of-motion clock, where the observer or a continuous law needs it.
+    rest_hold : RestHoldState
+        The rest hold of ``gains.hold_band`` (:mod:`~pneumo_fmu.model.control.hold`): off
+        while hold_band is 0.
 
     Notes
     -----
@@ -107,7 +111,8 @@ class SlidingModeController:
 
     The compiled twin ``pneumo_fmu.model._controlc`` covers the paper's options only
     (either paper law, either acceleration estimator, the first-order pressure law, explicit
-    sampling, no equivalent control, no observer, no allocation): the ``paper`` preset, not
+    sampling, no equivalent control, no observer, no allocation, no rest hold): the ``paper``
+    preset, not
     ``low-chattering`` nor ``continuous``. It gives the same doubles, bit for bit (a test),
     about six times faster a sample. ``native`` holds its constants (None: every step runs
     the Python definition, which stays the reference). The twin declines any sample it
@@ -148,8 +153,10 @@ class SlidingModeController:
         self.state_observer = None if observer == "none" else ModelObserver(g)
         needs_clock = self.state_observer is not None or self.position.needs_clock
         self.clock = MotionClock(g) if needs_clock else None
+        self.rest_hold = RestHoldState(g)
         self._parts = [p for p in (self.position, self.pressure, self.accel_estimator,
-                                   self.clock, self.state_observer) if p is not None]
+                                   self.clock, self.state_observer, self.rest_hold)
+                       if p is not None]
         self._derive()
         #: True when every option is the paper's (the default)
         self.paper = twin_refusal(self, options_only=True) is None
@@ -189,7 +196,7 @@ class SlidingModeController:
             "z_diff": [0.0] * (int(self.gains.diff_order) + 1), "eta": 0.0, "x_obs": None,
             "v_d_prev": 0.0, "since_start": None,
             "u_pending": [[0.0, 0.0]] * int(self.gains.obs_delay), "z_fr": 0.0, "F_fr": 0.0,
-            "dF_fr": 0.0,
+            "dF_fr": 0.0, "held": False,
         }
         for part in self._parts:
             for key in part.state_keys:
@@ -272,15 +279,18 @@ class SlidingModeController:
         in_window = False
         if self.clock is not None:
             start, in_window = self.clock.tick(ref[1], h)
+        held = self.rest_hold.tick(y - ref[0], ref[1])
         observer = self.state_observer
         if observer is not None:
             y, v, p_P, p_N, a = observer.observe(meas, h, ref[1], start, in_window,
-                                                 self.outputs[:2], cm)
+                                                 self.outputs[:2], cm, held)
         lam = g.lambda_
         s1 = lam * (y - ref[0]) + (v - ref[1])
         s1_dot = lam * (v - ref[1]) + (a - ref[2])
         s2 = p_P - ref[4]
         w1, w2, z_next = self.switching_parts(s1, s1_dot, s2, h, in_window)
+        if held:  # the rest hold: no switching, the integral term frozen (not committed)
+            w1 = 0.0
         if self.equivalent_control:
             w1 -= alpha_term(y, v, p_P, p_N, cm)
             w2 -= Phi_term(y, p_P, cm)
@@ -293,7 +303,8 @@ class SlidingModeController:
             u_P, u_N = allocate_saturated(A1 + w1, u_P, u_N, y, p_P, p_N, cm)
         u_max = cm.u_max
         self.pressure.commit(z_next, u_P, u_max)
-        self.position.commit(u_N, u_max)
+        if not held:
+            self.position.commit(u_N, u_max)
         u_P = u_max if u_P > u_max else (-u_max if u_P < -u_max else u_P)
         u_N = u_max if u_N > u_max else (-u_max if u_N < -u_max else u_N)
         self.outputs = (u_P, u_N, s1, s1_dot, s2, a)
@@ -317,8 +328,8 @@ def twin_refusal(controller, gains=None, options_only=False):
 
     The one place that decides it: the twin computes the paper's step only (the twisting or
     prescribed law and the first-order pressure law, explicit, the filtered difference or
-    the model's acceleration, no equivalent control, no observer, no allocation), in
-    doubles.
+    the model's acceleration, no equivalent control, no observer, no allocation, no rest
+    hold), in doubles.
 
     Parameters
     ----------
@@ -350,6 +361,8 @@ def twin_refusal(controller, gains=None, options_only=False):
         return None
     if g.allocate:
         return "allocate (the twin has no allocation)"
+    if g.hold_band > 0.0:
+        return "hold_band (the twin has no rest hold)"
     if _controlc is None:
         return "pneumo_fmu.model._controlc is not built"
     cm = c.model
@@ -399,6 +412,9 @@ def _parse_state(state, z_diff_now, gains):
     u_pending = [(float(u_P), float(u_N)) for u_P, u_N in state.get("u_pending", ())]
     z_fr, F_fr = float(state.get("z_fr", 0.0)), float(state.get("F_fr", 0.0))
     dF_fr = float(state.get("dF_fr", 0.0))
+    held = state.get("held", False)
+    if held is not True and held is not False:
+        raise ValueError(f"controller state: held = {held!r} is not a bool")
     if len(u_pending) != int(gains.obs_delay):
         raise ValueError(f"controller state: {len(u_pending)} pending inputs, the "
                          f"observer's delay is {int(gains.obs_delay)} samples")
@@ -410,7 +426,7 @@ def _parse_state(state, z_diff_now, gains):
     return {"v_prev": v_prev, "a_est": a_est, "started": started, "outputs": outputs,
             "z_st": z_st, "z_diff": z_diff, "eta": eta, "x_obs": x_obs, "v_d_prev": v_d_prev,
             "since_start": since_start, "u_pending": u_pending, "z_fr": z_fr, "F_fr": F_fr,
-            "dF_fr": dF_fr}
+            "dF_fr": dF_fr, "held": held}
 
 
 def _friction_model(model, lugre):

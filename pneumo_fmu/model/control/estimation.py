@@ -218,7 +218,7 @@ class ModelObserver:
         #: True when the observer runs the LuGre friction model
         self.lugre = self.uses_lugre(gains)
 
-    def observe(self, meas, h, v_d, start, in_window, u, cm):
+    def observe(self, meas, h, v_d, start, in_window, u, cm, held=False):
         """Estimates ``(y, v, p_P, p_N, a)`` at this sample.
 
         Parameters
@@ -234,6 +234,8 @@ class ModelObserver:
         u : tuple of float
             ``(u_P, u_N)`` [V] sent at the previous sample.
         cm : ControllerModel
+        held : bool
+            The rest hold is on (:mod:`~pneumo_fmu.model.control.hold`): d^ keeps its value.
         """
         g = self.gains
         omega = g.obs_omega_start if in_window and g.obs_omega_start > 0.0 else g.obs_omega
@@ -249,11 +251,11 @@ class ModelObserver:
                 self.x_obs[2] = 0.0
             if self.lugre:  # the last sample's friction force held over the period, as a load
                 self.x_obs = model_observer(self.x_obs, meas, u, h, cm, omega, g.obs_lp,
-                                            F_load=self.F_fr)
+                                            F_load=self.F_fr, hold_d=held)
             else:
                 self.x_obs = model_observer(self.x_obs, meas, u, h, cm,
                                             omega, g.obs_lp, g.obs_F_c, g.obs_v_c,
-                                            g.obs_F_ff, v_d, g.obs_v_ff)
+                                            g.obs_F_ff, v_d, g.obs_v_ff, hold_d=held)
         y, v, d, p_P, p_N = self.x_obs
         if self.lugre:
             self.z_fr, friction = lugre_step(self.z_fr, v, h, g.lugre_F_C, g.lugre_F_s,

@@ -123,7 +123,7 @@ def lugre_step(z, v, h, F_C, F_s, v_s, sigma0, sigma1, sigma2):
 
 
 def model_observer(xh, meas, u, h, cm, omega, l_p, F_c=0.0, v_c=0.01, F_ff=0.0, v_d=0.0,
-                   v_ff=0.01, F_load=0.0):
+                   v_ff=0.01, F_load=0.0, hold_d=False):
     """One sample of the high-gain observer of model (3) driven by the known inputs.
 
     The estimate xh = (y^, v^, d^, p_P^, p_N^) is predicted over the last hold period with
@@ -173,6 +173,9 @@ def model_observer(xh, meas, u, h, cm, omega, l_p, F_c=0.0, v_c=0.01, F_ff=0.0, 
     F_load : float
         A known force on the rod held over the period [N], added to F_ext in the prediction
         (the force of the controller's LuGre friction model; 0: none).
+    hold_d : bool
+        Keep d^ as it is: its correction in (O2) is skipped (the rest hold of
+        :mod:`~pneumo_fmu.model.control.hold`, where the integral actions freeze).
 
     Returns
     -------
@@ -194,7 +197,8 @@ def model_observer(xh, meas, u, h, cm, omega, l_p, F_c=0.0, v_c=0.01, F_ff=0.0, 
     e_y = meas[0] - y
     wh = omega * h
     kp = min(l_p * h, 1.0)
-    return [y + 3.0 * wh * e_y, v + 3.0 * omega * wh * e_y, d + omega * omega * wh * e_y,
+    d_next = d if hold_d else d + omega * omega * wh * e_y
+    return [y + 3.0 * wh * e_y, v + 3.0 * omega * wh * e_y, d_next,
             p_P + kp * (meas[2] - p_P), p_N + kp * (meas[3] - p_N)]
 
 
