@@ -451,6 +451,14 @@ _ALLOCATION_ROWS = (
     ("allocate", "allocate", "1", "1 = when u_N would saturate, u_P takes the rest of the "
      "position row and the pressure reference is given up, 0 = never"),
 )
+#: The rest hold (pneumo_fmu.model.control.hold).
+_REST_HOLD_ROWS = (
+    ("hold_band", "hold_band", "m", "Band of the rest hold: while the reference is at rest "
+     "and |y - y_d| is inside it, the position law's switching part is dropped and its "
+     "integral and the observer's d^ freeze (0: no hold)"),
+    ("hold_release", "hold_release", "m", "Wider band that releases the rest hold when "
+     "|y - y_d| leaves it (> hold_band)"),
+)
 
 
 
@@ -484,7 +492,7 @@ CONTROLLER_VARIABLES = (
         "2 = high-gain observer on model (3) driven by the known inputs", OBSERVERS["none"], 1,
         len(OBSERVERS), type="Integer"),
     *_tunable(_CONTINUOUS_POSITION_ROWS, _OBSERVER_ROWS, _OBSERVER_FRICTION_ROWS,
-              _START_OF_MOTION_ROWS, _LUGRE_ROWS, _ALLOCATION_ROWS),
+              _START_OF_MOTION_ROWS, _LUGRE_ROWS, _ALLOCATION_ROWS, _REST_HOLD_ROWS),
     Var("obs_delay", "parameter", "fixed", "", "Samples by which the inputs reach the "
         "chambers late in the observer's prediction ({} to {})".format(
             *INTEGER_GAIN_RANGES["obs_delay"]), _GAINS["obs_delay"],
