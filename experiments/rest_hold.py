@@ -19,7 +19,8 @@ dwell, and whether the whole objective ``OBJECTIVE_BOUNDS`` holds):
   ``examples/bench-uncertainty-continuous.toml`` with the preset ``holding``;
 - ``--commission``: every part's ``holding`` runs commissioned first
   (``pneumo_fmu.studies.commission.commissioned``; a refused identification is forced and
-  counted), with ``--gain NAME=V`` on top of the commissioned gains.
+  counted); ``--gain NAME=V`` changes the gains of ``holding`` (on top of the commissioned
+  ones with ``--commission``), and leaves the other controllers out.
 
     python experiments/rest_hold.py bench load realistic friction         # about 1 min
     python experiments/rest_hold.py draws --draws 40                      # about 2 min
@@ -82,6 +83,8 @@ def _run(args):
     refused = False
     if commission:
         config, refused = _commissioned(config, changes)
+    elif changes:
+        config = dataclasses.replace(config, gains=gains_with(config.gains, changes))
     r = simulate_reference(config, load=_step_load if load else None)
     m = dict(r.metrics)
     if load:
@@ -109,6 +112,8 @@ def _jobs(part, args):
     out = []
     for label, preset, settings in CONTROLLERS:
         comm = args.commission and preset == "holding"
+        if args.changes and preset != "holding":
+            continue  # the gains given are the preset holding's
         tag = label + (" --commission" if comm else "")
         if part == "bench":
             for seed in range(6):
@@ -135,9 +140,11 @@ def main(argv=None):
     ap.add_argument("parts", nargs="+", choices=("bench", "load", "realistic", "friction",
                                                  "draws"))
     ap.add_argument("--draws", type=int, default=40, help="first N draws of the spec")
+    ap.add_argument("--preset", default="holding", help="the draws' preset (default holding)")
     ap.add_argument("--commission", action="store_true")
     ap.add_argument("--gain", action="append", default=[], metavar="NAME=V",
-                    help="a gain on top of the commissioned ones (with --commission)")
+                    help="a gain of the preset holding (on top of the commissioned ones with "
+                    "--commission); the other controllers are then left out")
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
     args.changes = {n.strip(): float(v) for n, _, v in (g.partition("=") for g in args.gain)}
@@ -145,7 +152,7 @@ def main(argv=None):
         for part in args.parts:
             if part == "draws":
                 cases = expand_cases(load_spec(SPEC)).cases[:args.draws]
-                jobs = [(case_config({**c.inputs, "preset": "holding"})[0], args.commission,
+                jobs = [(case_config({**c.inputs, "preset": args.preset})[0], args.commission,
                          args.changes, False) for c in cases]
                 rows = pool.map(_run, jobs)
                 keys = ("max_pos_error_mm", "max_pressure_error_bar", "tv_uP_V_per_s",
@@ -153,7 +160,7 @@ def main(argv=None):
                 each = {k: np.mean([within_bounds(r, {k: OBJECTIVE_BOUNDS[k]})[k]
                                     for r in rows]) for k in keys}
                 passed = sum(r["objective"] for r in rows)
-                print(f"holding{' --commission' if args.commission else ''}"
+                print(f"{args.preset}{' --commission' if args.commission else ''}"
                       f"{' ' + str(args.changes) if args.changes else ''}, first "
                       f"{len(rows)} draws: whole objective {100 * passed / len(rows):.1f} %"
                       f" ({passed} of {len(rows)}); each bound: "
