@@ -355,6 +355,15 @@ def _preset(name, description, options=None, gains=None):
     return Preset(name, description, MappingProxyType(options), MappingProxyType(dict(gains or {})))
 
 
+#: The options and gains of the preset ``continuous`` (``holding`` adds the rest hold to them).
+_CONTINUOUS_OPTIONS = {"law": "super-twisting", "pressure_law": "super-twisting",
+                       "equivalent_control": True, "observer": "high-gain"}
+_CONTINUOUS_GAINS = {"lambda_": 60.0, "c_sigma": 60.0, "L_y": 70.0, "obs_omega": 80.0,
+                     "obs_F_c": 0.0, "obs_v_c": 0.01, "obs_F_ff": 30.0, "obs_v_ff": 3e-3,
+                     "start_window": 0.25, "obs_omega_start": 140.0, "L_y_start": 400.0,
+                     "obs_delay": 3}
+
+
 #: The named presets. ``paper`` is the paper's controller (the default of every entry point);
 #: ``low-chattering`` is twisting with lower switching gains (the switching covers only the
 #: residual left by the nominal equivalent control and Levant's estimate of the unmodelled
@@ -379,11 +388,7 @@ PRESETS = MappingProxyType({p.name: p for p in (
         "friction feedforward on the desired velocity (3 mm/s), none at rest, and the inputs "
         "3 samples late in its prediction; for 0.25 s after each start of motion the observer "
         "at 140 rad/s and L_y 400",
-        {"law": "super-twisting", "pressure_law": "super-twisting", "equivalent_control": True,
-         "observer": "high-gain"},
-        {"lambda_": 60.0, "c_sigma": 60.0, "L_y": 70.0, "obs_omega": 80.0, "obs_F_c": 0.0,
-         "obs_v_c": 0.01, "obs_F_ff": 30.0, "obs_v_ff": 3e-3, "start_window": 0.25,
-         "obs_omega_start": 140.0, "L_y_start": 400.0, "obs_delay": 3},
+        _CONTINUOUS_OPTIONS, _CONTINUOUS_GAINS,
     ),
     _preset(
         "holding",
@@ -391,12 +396,7 @@ PRESETS = MappingProxyType({p.name: p for p in (
         "is within 0.3 mm, the position law's switching part is dropped and the integral "
         "actions (its integral term, the observer's d^) freeze, until the error leaves "
         "0.9 mm or the reference moves",
-        {"law": "super-twisting", "pressure_law": "super-twisting", "equivalent_control": True,
-         "observer": "high-gain"},
-        {"lambda_": 60.0, "c_sigma": 60.0, "L_y": 70.0, "obs_omega": 80.0, "obs_F_c": 0.0,
-         "obs_v_c": 0.01, "obs_F_ff": 30.0, "obs_v_ff": 3e-3, "start_window": 0.25,
-         "obs_omega_start": 140.0, "L_y_start": 400.0, "obs_delay": 3, "hold_band": 3e-4,
-         "hold_release": 9e-4},
+        _CONTINUOUS_OPTIONS, {**_CONTINUOUS_GAINS, "hold_band": 3e-4, "hold_release": 9e-4},
     ),
 )})
 

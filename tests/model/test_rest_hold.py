@@ -166,3 +166,12 @@ def test_the_holding_preset_stops_the_hunting_of_continuous_in_the_dwells(seed):
 
     assert within_bounds(m, OBJECTIVE_BOUNDS)["all"], m
     assert m["tv_uN_V_per_s"] < runs["continuous"].metrics["tv_uN_V_per_s"]
+
+
+def test_the_holding_preset_is_continuous_with_the_rest_hold():
+    from pneumo_fmu.model.config import PRESETS
+
+    holding, continuous = PRESETS["holding"], PRESETS["continuous"]
+    assert holding.options == continuous.options
+    assert holding.controller_gains() == continuous.controller_gains(hold_band=3e-4,
+                                                                     hold_release=9e-4)
