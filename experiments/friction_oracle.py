@@ -98,13 +98,20 @@ def _lugre_params(friction, effects, perturb, seed):
     return BENCH_EFFECTS.replace(**merged)
 
 
+def plant_friction_force(plant):
+    """The bench plant's friction force at its present state [N], whatever its friction
+    structure (``bench_effects.friction_model``): what the ``plant`` oracle tells."""
+    x = plant.x
+    return bench_force(x[1], x[12], x[2], x[3], plant.const)[0]
+
+
 @contextlib.contextmanager
 def _plant_friction(plant):
     """The controller's LuGre model replaced, for one run, by the plant's own force."""
     saved = estimation.lugre_step
 
     def told(z, v, h, *params):
-        return z, bench_force(plant.x[1], plant.x[12], plant.const)[0]
+        return z, plant_friction_force(plant)
 
     estimation.lugre_step = told
     try:
@@ -133,13 +140,22 @@ def simulate(inputs, friction=None, exact_delay=False, allocate=False, perturb=0
                                int(inputs.get("sensors.seed", 0)))
         changes.update({f"lugre_{n}": getattr(params, n) for n in LUGRE})
     config = dataclasses.replace(config, gains=gains_with(config.gains, changes))
+    return config, closed_loop(config, _plant_friction if friction == "plant" else None)
+
+
+def closed_loop(config, context=None):
+    """The result rows of ``config`` run in the loop of ``simulate_reference``.
+
+    ``context``: None, or a callable of the plant returning the context manager the loop
+    runs in (:func:`_plant_friction`: the controller told the plant's friction force).
+    """
     plant = config.make_plant()
     ctrl = config.make_controller()
     tp = config.trajectory_params()
     Ts, n = config.Ts, config.n_steps
     out = np.empty((n + 1, len(RESULT_FIELDS)))
     u = ctrl.outputs
-    with _plant_friction(plant) if friction == "plant" else contextlib.nullcontext():
+    with contextlib.nullcontext() if context is None else context(plant):
         for k in range(n + 1):  # the loop of simulate_reference
             ref = reference((k - 1) * Ts + Ts if k else 0.0, tp)
             if k < n:
@@ -149,7 +165,7 @@ def simulate(inputs, friction=None, exact_delay=False, allocate=False, perturb=0
                       x[4], *plant.air, *u, *ref)
             if k < n:
                 plant.step(u[0], u[1], Ts)
-    return config, np.ascontiguousarray(out).view(result_dtype()).ravel()
+    return np.ascontiguousarray(out).view(result_dtype()).ravel()
 
 
 def run(inputs, *configuration):

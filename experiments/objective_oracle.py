@@ -1,0 +1,218 @@
+"""A measured floor for the whole objective on the uncertain bench: the fraction of draws an
+oracle controller, one that knows the draw's plant, keeps within 3 mm AND 0.06 bar AND the
+valve-activity bounds (:data:`~pneumo_fmu.model.metrics.OBJECTIVE_BOUNDS`).
+
+Each configuration runs the first ``--draws`` draws of
+``examples/bench-uncertainty-continuous.toml`` in the reference engine's loop
+(:func:`friction_oracle.closed_loop`), with the plant's friction structure as drawn (LuGre)
+and switched to ``stribeck`` and to ``elastoplastic`` (``bench_effects.friction_model``).
+Every oracle configuration knows, of the draw's plant:
+
+- **its friction force**, whatever its structure: the plant's force at each sample
+  (:func:`friction_oracle.plant_friction_force`) replaces the controller's LuGre model, in
+  the observer's prediction (as a known load) and in the acceleration estimate; its rate
+  enters the jerk feedforward, low-passed at ``rate`` rad/s (0: none). ``told`` > 0
+  low-passes the told force itself at that many rad/s before the controller sees it (a
+  first order): the bristle force of a stiff bench changes within a sample, faster than
+  the valves can answer, and cancelling it whole excites the loop;
+- **its delay**: ``obs_delay`` is the board delay plus the lines' L / c in samples
+  (:func:`~pneumo_fmu.studies.commission.line_delay`);
+- **its supply and mass** in the controller's nominal model (``nominal.p_s``, ``nominal.M``);
+
+and keeps the pressure reference (``allocate`` = 0). The tunings are the preset
+``continuous``'s law with other observer bandwidths and L_y, and the paper's twisting law
+(its pressure law, no equivalent control) on the same oracle observer. The per-draw best
+over the oracle tunings is the floor of that family; the preset itself, told nothing, is
+the first row.
+
+    python experiments/objective_oracle.py                 # 200 draws, about 20 min on 2 cores
+    python experiments/objective_oracle.py --draws 60      # about 6 min
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import dataclasses
+import json
+import math
+import multiprocessing
+import time
+
+import numpy as np
+from friction_oracle import LUGRE, closed_loop, plant_friction_force
+from sweep_floor import _cases
+
+from pneumo_fmu.model.config import RunResult
+from pneumo_fmu.model.control import estimation
+from pneumo_fmu.model.metrics import OBJECTIVE_BOUNDS, within_bounds
+from pneumo_fmu.model.params import BENCH_EFFECTS
+from pneumo_fmu.studies.codec import gains_with
+from pneumo_fmu.studies.commission import line_delay
+from pneumo_fmu.studies.sweep_spec import case_config
+
+#: The plant's friction structures the draws run with (None: as drawn, LuGre).
+STRUCTURES = (None, "stribeck", "elastoplastic")
+
+#: The inputs of the paper's twisting law on the oracle observer.
+TWISTING = {"preset": "paper", "law": "twisting", "observer": "high-gain"}
+
+#: The oracle's tuning common to most rows: no start-of-motion window (the told force needs
+#: none), the told force at 30 rad/s, no friction-rate feedforward.
+_QUIET = {"start_window": 0.0}
+
+#: (label, oracle, input changes, gain changes, told force cut-off [rad/s] (0: unfiltered),
+#: friction-rate cut-off [rad/s] (0: no rate feedforward), valve offsets told); oracle
+#: False: the preset as it is, told nothing.
+CONFIGURATIONS = (
+    ("continuous (the preset, told nothing)", False, {}, {}, 0.0, 0.0, False),
+    ("oracle, the preset's gains, force unfiltered", True, {}, {}, 0.0,
+     estimation.FRICTION_RATE_CUTOFF, True),
+    ("oracle, no window, force at 30 rad/s", True, {}, _QUIET, 30.0, 0.0, True),
+    ("  the same, valve offsets not told", True, {}, _QUIET, 30.0, 0.0, False),
+    ("  obs_omega 60", True, {}, {**_QUIET, "obs_omega": 60.0}, 30.0, 0.0, True),
+    ("  obs_omega 40", True, {}, {**_QUIET, "obs_omega": 40.0}, 30.0, 0.0, True),
+    ("  obs_omega 40, L_y 30", True, {}, {**_QUIET, "obs_omega": 40.0, "L_y": 30.0}, 30.0,
+     0.0, True),
+    ("  obs_omega 60, L_y 40, force at 10 rad/s", True, {},
+     {**_QUIET, "obs_omega": 60.0, "L_y": 40.0}, 10.0, 0.0, True),
+    ("oracle twisting (the paper's), force at 30 rad/s", True, TWISTING, {}, 30.0, 0.0, True),
+)
+
+
+def oracle_config(inputs, structure=None, changes=None, gains=None, oracle=True):
+    """The :class:`SimulationConfig` of one draw under one configuration.
+
+    Parameters
+    ----------
+    inputs : dict
+        The draw's flat inputs (a case of the spec).
+    structure : str, optional
+        The plant's friction structure (``bench_effects.friction_model``; None: as drawn).
+    changes : dict, optional
+        Input changes (another preset or law, :data:`TWISTING`).
+    gains : dict, optional
+        Gain changes on top of the oracle's.
+    oracle : bool
+        Give the controller the draw's delay, supply and mass and a LuGre observer (whose
+        model :func:`told_plant` replaces by the plant's force), and allocate = 0;
+        False: the configuration as the inputs give it.
+    """
+    inputs = {**inputs, **(changes or {})}
+    if structure is not None:
+        inputs["bench_effects.friction_model"] = structure
+    config, _ = case_config(inputs)
+    if not oracle:
+        return dataclasses.replace(config, gains=gains_with(config.gains, gains or {}))
+    own = {"obs_delay": line_delay(config), "allocate": False,
+           **{f"lugre_{n}": getattr(BENCH_EFFECTS, n) for n in LUGRE}, **(gains or {})}
+    nominal = config.nominal.replace(p_s=config.bench.p_s, M=config.bench.M)
+    return dataclasses.replace(config, nominal=nominal, gains=gains_with(config.gains, own))
+
+
+def told_plant(told=0.0, rate=estimation.FRICTION_RATE_CUTOFF, valves=True):
+    """A context of :func:`friction_oracle.closed_loop`: the controller told the plant.
+
+    The controller's LuGre model is replaced by the plant's friction force, low-passed at
+    ``told`` rad/s (0: as it is), and its rate in the jerk feedforward is low-passed at
+    ``rate`` rad/s (0: no feedforward). ``valves``: each valve's null offset (``offset_P``,
+    ``offset_N``) is taken off its command before the plant (the recorded commands, whose
+    activity is scored, are the controller's).
+    """
+
+    @contextlib.contextmanager
+    def context(plant):
+        saved = estimation.lugre_step, estimation.FRICTION_RATE_CUTOFF
+        filtered = []
+
+        def lugre_step(z, v, h, *params):
+            force = plant_friction_force(plant)
+            if told > 0.0 and filtered:  # backward Euler of F' = told (force - F)
+                wh = told * h
+                force = filtered[0] + (force - filtered[0]) * wh / (1.0 + wh)
+            filtered[:] = [force]
+            return z, force
+
+        if valves:
+            step, c = plant.step, plant.const
+            plant.step = lambda u_P, u_N, h: step(u_P - c.off_P * c.u_max,
+                                                   u_N - c.off_N * c.u_max, h)
+        estimation.lugre_step, estimation.FRICTION_RATE_CUTOFF = lugre_step, rate
+        try:
+            yield
+        finally:
+            estimation.lugre_step, estimation.FRICTION_RATE_CUTOFF = saved
+
+    return context
+
+
+def run(inputs, structure, oracle, changes, gains, told, rate, valves):
+    """``{metric: value}`` of the bounded metrics of one draw under one configuration (a row
+    of :data:`CONFIGURATIONS` without its label)."""
+    config = oracle_config(inputs, structure, changes, gains, oracle)
+    data = closed_loop(config, told_plant(told, rate, valves) if oracle else None)
+    metrics = RunResult(config, data, 0.0).metrics
+    return {k: (v if math.isfinite(v) else math.inf)
+            for k, v in ((k, metrics[k]) for k in OBJECTIVE_BOUNDS)}
+
+
+def _run(args):
+    return run(*args)
+
+
+#: Short names of the bounds, as printed.
+NAMES = {"max_pos_error_mm": "3 mm", "max_pressure_error_bar": "0.06 bar",
+         "tv_uP_V_per_s": "TV u_P", "tv_uN_V_per_s": "TV u_N"}
+
+
+def within(rows):
+    """:func:`~pneumo_fmu.model.metrics.within_bounds` of metric rows under
+    :data:`OBJECTIVE_BOUNDS`: ``{bound: bool array}`` and ``"all"``."""
+    return within_bounds({k: np.array([r[k] for r in rows]) for k in OBJECTIVE_BOUNDS},
+                         OBJECTIVE_BOUNDS)
+
+
+def fractions(flags):
+    """``{bound or "all": fraction [%]}`` of :func:`within` flags."""
+    return {k: 100 * float(np.mean(v)) for k, v in flags.items()}
+
+
+def _line(label, frac):
+    cells = "  ".join(f"{NAMES[k]} {frac[k]:5.1f}" for k in OBJECTIVE_BOUNDS)
+    return f"  {label:50s} {frac['all']:5.1f} %   {cells}"
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--draws", type=int, default=200, help="the first N draws (default 200)")
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+    cases = _cases()[:args.draws]
+    bounds = ", ".join(f"{k} <= {v:g}" for k, v in OBJECTIVE_BOUNDS.items())
+    print(f"whole objective: {bounds}; {len(cases)} draws; fractions [%] within it, then "
+          "within each bound", flush=True)
+    report = {}
+    start = time.perf_counter()
+    with multiprocessing.Pool(args.workers) as pool:
+        for structure in STRUCTURES:
+            name = structure or "lugre"
+            print(f"plant friction {name}:", flush=True)
+            table, oracle_flags = {}, []
+            for label, *configuration in CONFIGURATIONS:
+                flags = within(pool.map(_run, [(c, structure, *configuration) for c in cases]))
+                if configuration[0]:
+                    oracle_flags.append(flags)
+                table[label.strip()] = fractions(flags)
+                print(_line(label, table[label.strip()]) +
+                      f"   ({time.perf_counter() - start:.0f} s)", flush=True)
+            # the per-draw best: a draw counts when one oracle tuning keeps it (each bound on
+            # its own: when one tuning meets that bound)
+            best = {k: np.any([f[k] for f in oracle_flags], axis=0) for k in oracle_flags[0]}
+            table["per-draw best of the oracle tunings"] = fractions(best)
+            print(_line("per-draw best of the oracle tunings", fractions(best)), flush=True)
+            report[name] = table
+    print(json.dumps(report))
+
+
+if __name__ == "__main__":
+    main()
