@@ -25,8 +25,8 @@ and keeps the pressure reference (``allocate`` = 0). The tunings are the preset
 over the oracle tunings is the floor of that family; the preset itself, told nothing, is
 the first row.
 
-    python experiments/objective_oracle.py                 # 200 draws, about 20 min on 2 cores
-    python experiments/objective_oracle.py --draws 60      # about 6 min
+    python experiments/objective_oracle.py --draws 60    # 1620 runs, about 25 min on the shared
+                                                          # 2 cores (0.5-1 s a run)
 """
 
 from __future__ import annotations
@@ -71,7 +71,6 @@ CONFIGURATIONS = (
     ("oracle, no window, force at 30 rad/s", True, {}, _QUIET, 30.0, 0.0, True),
     ("  the same, valve offsets not told", True, {}, _QUIET, 30.0, 0.0, False),
     ("  obs_omega 60", True, {}, {**_QUIET, "obs_omega": 60.0}, 30.0, 0.0, True),
-    ("  obs_omega 40", True, {}, {**_QUIET, "obs_omega": 40.0}, 30.0, 0.0, True),
     ("  obs_omega 40, L_y 30", True, {}, {**_QUIET, "obs_omega": 40.0, "L_y": 30.0}, 30.0,
      0.0, True),
     ("  obs_omega 60, L_y 40, force at 10 rad/s", True, {},
@@ -173,33 +172,55 @@ def within(rows):
 
 
 def fractions(flags):
-    """``{bound or "all": fraction [%]}`` of :func:`within` flags."""
-    return {k: 100 * float(np.mean(v)) for k, v in flags.items()}
+    """``{bound, "all" or "position and pressure": fraction [%]}`` of :func:`within` flags."""
+    out = {k: 100 * float(np.mean(v)) for k, v in flags.items()}
+    out["position and pressure"] = 100 * float(np.mean(
+        flags["max_pos_error_mm"] & flags["max_pressure_error_bar"]))
+    return out
 
 
 def _line(label, frac):
     cells = "  ".join(f"{NAMES[k]} {frac[k]:5.1f}" for k in OBJECTIVE_BOUNDS)
-    return f"  {label:50s} {frac['all']:5.1f} %   {cells}"
+    return (f"  {label:50s} {frac['all']:5.1f} %   {cells}   3 mm and 0.06 bar "
+            f"{frac['position and pressure']:5.1f}")
+
+
+def nearest_misses(flag_sets):
+    """``(counts, alone)``: how many draws fail at least n = 0..4 bounds under every tuning
+    of ``flag_sets`` (a list of :func:`within` flags), the fewest over the tunings; and, of
+    the draws whose fewest is one, how many fail each bound alone."""
+    failed = np.array([[~f[k] for k in OBJECTIVE_BOUNDS] for f in flag_sets])  # tuning, bound, draw
+    fewest = failed.sum(axis=1).min(axis=0)
+    counts = [int(np.sum(fewest == n)) for n in range(len(OBJECTIVE_BOUNDS) + 1)]
+    alone = dict.fromkeys(OBJECTIVE_BOUNDS, 0)
+    for d in np.flatnonzero(fewest == 1):
+        tuning = int(np.argmin(failed[:, :, d].sum(axis=1)))
+        alone[list(OBJECTIVE_BOUNDS)[int(np.argmax(failed[tuning, :, d]))]] += 1
+    return counts, alone
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--draws", type=int, default=200, help="the first N draws (default 200)")
+    ap.add_argument("--draws", type=int, default=60, help="the first N draws (default 60)")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", help="write every run's metrics to this JSON file")
     args = ap.parse_args(argv)
     cases = _cases()[:args.draws]
     bounds = ", ".join(f"{k} <= {v:g}" for k, v in OBJECTIVE_BOUNDS.items())
     print(f"whole objective: {bounds}; {len(cases)} draws; fractions [%] within it, then "
           "within each bound", flush=True)
-    report = {}
+    report, runs = {}, {}
     start = time.perf_counter()
     with multiprocessing.Pool(args.workers) as pool:
         for structure in STRUCTURES:
             name = structure or "lugre"
             print(f"plant friction {name}:", flush=True)
             table, oracle_flags = {}, []
+            runs[name] = {}
             for label, *configuration in CONFIGURATIONS:
-                flags = within(pool.map(_run, [(c, structure, *configuration) for c in cases]))
+                rows = pool.map(_run, [(c, structure, *configuration) for c in cases])
+                runs[name][label.strip()] = rows
+                flags = within(rows)
                 if configuration[0]:
                     oracle_flags.append(flags)
                 table[label.strip()] = fractions(flags)
@@ -208,9 +229,22 @@ def main(argv=None):
             # the per-draw best: a draw counts when one oracle tuning keeps it (each bound on
             # its own: when one tuning meets that bound)
             best = {k: np.any([f[k] for f in oracle_flags], axis=0) for k in oracle_flags[0]}
-            table["per-draw best of the oracle tunings"] = fractions(best)
-            print(_line("per-draw best of the oracle tunings", fractions(best)), flush=True)
+            best = fractions(best)
+            best["position and pressure"] = 100 * float(np.mean(np.any(
+                [f["max_pos_error_mm"] & f["max_pressure_error_bar"] for f in oracle_flags],
+                axis=0)))
+            table["per-draw best of the oracle tunings"] = best
+            print(_line("per-draw best of the oracle tunings", best), flush=True)
+            counts, alone = nearest_misses(oracle_flags)
+            table["fewest bounds failed"] = counts
+            table["failing one bound alone"] = alone
+            print(f"  draws by the fewest bounds any oracle tuning fails (0..4): {counts}; "
+                  "of those failing one, the bound: "
+                  + ", ".join(f"{NAMES[k]} {n}" for k, n in alone.items()), flush=True)
             report[name] = table
+    if args.out:
+        with open(args.out, "w") as f:
+            json.dump({"draws": len(cases), "runs": runs}, f)
     print(json.dumps(report))
 
 
