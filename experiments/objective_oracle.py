@@ -17,7 +17,10 @@ Every oracle configuration knows, of the draw's plant:
   the valves can answer, and cancelling it whole excites the loop;
 - **its delay**: ``obs_delay`` is the board delay plus the lines' L / c in samples
   (:func:`~pneumo_fmu.studies.commission.line_delay`);
-- **its supply and mass** in the controller's nominal model (``nominal.p_s``, ``nominal.M``);
+- **its supply and mass** in the controller's nominal model (``nominal.p_s``, ``nominal.M``;
+  the spec draws neither, so this changes nothing on its draws);
+- **its valve null offsets** (``offset_P``, ``offset_N``), taken off the commands before the
+  plant (one row without them);
 
 and keeps the pressure reference (``allocate`` = 0). The tunings are the preset
 ``continuous``'s law with other observer bandwidths and L_y, and the paper's twisting law
@@ -25,8 +28,8 @@ and keeps the pressure reference (``allocate`` = 0). The tunings are the preset
 over the oracle tunings is the floor of that family; the preset itself, told nothing, is
 the first row.
 
-    python experiments/objective_oracle.py --draws 60    # 1620 runs, about 25 min on the shared
-                                                          # 2 cores (0.5-1 s a run)
+    python experiments/objective_oracle.py --draws 60    # 1440 runs, 17 min on the shared
+                                                          # 2 cores (0.7 s a run)
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ import json
 import math
 import multiprocessing
 import time
+from pathlib import Path
 
 import numpy as np
 from friction_oracle import LUGRE, closed_loop, plant_friction_force
@@ -243,8 +247,9 @@ def main(argv=None):
                   + ", ".join(f"{NAMES[k]} {n}" for k, n in alone.items()), flush=True)
             report[name] = table
     if args.out:
-        with open(args.out, "w") as f:
-            json.dump({"draws": len(cases), "runs": runs}, f)
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps({"draws": len(cases), "runs": runs}))
     print(json.dumps(report))
 
 
