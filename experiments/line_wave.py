@@ -40,6 +40,10 @@ def _fmt(v, scale=1e3):
     return "   -  " if v is None else f"{v * scale:6.2f}"
 
 
+def _diff(a, b):
+    return None if a is None or b is None else a - b
+
+
 def run(N, positions, names, lengths=LENGTHS, bores=BORES):
     """Print the comparison table; return its rows."""
     rows = []
@@ -69,7 +73,8 @@ def run(N, positions, names, lengths=LENGTHS, bores=BORES):
                     for model in ("reference", "no delay", "delay L/c"):
                         m = row[model]
                         err = ("" if model == "reference" else
-                               f" {_fmt(m['t10'] - ref['t10'])} {_fmt(m['t90'] - ref['t90'])}")
+                               f" {_fmt(_diff(m['t10'], ref['t10']))} "
+                               f"{_fmt(_diff(m['t90'], ref['t90']))}")
                         print(f"{head} | {model:9s} {_fmt(m['onset'])} {_fmt(m['t10'])} "
                               f"{_fmt(m['t90'])} {m['overshoot']:6.2f} |{err}")
                         head = " " * len(head)
@@ -118,16 +123,17 @@ def main(argv=None):
     ap.add_argument("--convergence", type=int, nargs="*", default=[20, 40, 80],
                     help="N of the convergence check (none: skip it)")
     ap.add_argument("--scenario", nargs="*", default=["fill", "vent"])
+    ap.add_argument("--lengths", type=float, nargs="*", default=LENGTHS, help="line lengths [m]")
+    ap.add_argument("--bores", type=float, nargs="*", default=BORES, help="line bores [m]")
     args = ap.parse_args(argv)
     c = constants(1.5, 5.2e-3)
     print(f"N = 1 against bench_rhs: largest relative difference {check_n1(c, 0.0):.1e}")
     half = c.bench.l / 2
     positions = {"mid": 0.0, "end": -half}
-    rows = run(args.N, positions, args.scenario)
+    rows = run(args.N, positions, args.scenario, args.lengths, args.bores)
     summary(rows)
     if args.convergence:
         convergence(args.convergence, y=-half)
-        convergence(args.convergence, name="vent", y=-half)
     return rows
 
 

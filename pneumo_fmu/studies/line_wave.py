@@ -269,4 +269,4 @@ def t_end_for(c, V_c, s0, s1):
     p0, p1 = equilibrium(s0, c), equilibrium(s1, c)
     q = abs(valve_flow(s1, p0, c))
     fill = (V_c + c.V_L) * abs(p1 - p0) / (GAMMA * c.r * c.T * q)
-    return min(max(3.0 * fill, 0.05), 1.5)
+    return min(max(3.0 * fill, 0.05), 2.5)
