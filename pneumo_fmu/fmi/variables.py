@@ -234,8 +234,8 @@ def _bench_params(prefix="", what="", variability="fixed"):
 #: Parameters of the bench plant's effects (docs/bench.md), FMI name ``bench.<field>``:
 #: (field, unit, description, min, max); Integer when the unit is "".
 _BENCH_EFFECT_ROWS = (
-    ("lines", "", "1 = pneumatic lines (node volume, gas column with Darcy friction, delay "
-     "L/c), 0 = none", 0, 1),
+    ("lines", "", "1 = pneumatic lines (node volume, gas column with Darcy friction), "
+     "0 = none", 0, 1),
     ("line_L", "m", "Length of each line between servodistributor and chamber", 0.0, 1e3),
     ("line_d", "m", "Inner diameter of each line", 0.0, 1.0),
     ("thermal", "", "1 = chamber temperature states with wall heat exchange, 0 = polytropic",

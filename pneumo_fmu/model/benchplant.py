@@ -4,8 +4,9 @@ The bench plant keeps the realistic plant's structure (:mod:`pneumo_fmu.model.pl
 valves, end stops, sensing chain) and adds, each switchable on its own:
 
 - pneumatic lines between each servodistributor and its chamber: a node at the valve port
-  holding the line's volume, the gas column of the tube (its inertia and its Darcy friction,
-  laminar then Blasius) from the node to the chamber, and the transport delay L / c;
+  holding the line's volume and the gas column of the tube (its inertia and its Darcy
+  friction, laminar then Blasius) from the node to the chamber, whose lag is the wave's
+  travel time L / c (no delay is added on top of it);
 - a temperature per chamber and per line node, the energy equation of a perfect gas
   (gamma = 1.4) with heat exchange to the wall, instead of a fixed polytropic exponent;
 - seal friction (:mod:`pneumo_fmu.model.friction`): LuGre (Canudas de Wit et al. 1995), a
@@ -212,7 +213,10 @@ class BenchConstants:
         self.line_L, self.line_d = be.line_L, be.line_d
         self.gamma = GAMMA
         self.c_sound = math.sqrt(GAMMA * bench.r * bench.T)
-        self.delay = be.line_L / self.c_sound if be.lines else 0.0
+        # no transport delay of the command: the wave's travel L / c is already the lag of
+        # the line's node and gas column (experiments/line_wave.py: with L / c on top the
+        # chamber responds L / c later than the same line cut into 20 segments)
+        self.delay = 0.0
         self.thermal = 1.0 if be.thermal else 0.0
         self.h_wall = be.h_wall
         self.four_D_P = 4.0 / math.sqrt(4.0 * bench.S_P / math.pi)
@@ -548,9 +552,10 @@ def play(w, u, half_width):
 class BenchPlant(Plant):
     """Stateful bench plant: the effects of docs/bench.md over control periods.
 
-    The command path of each valve is: the board's computation delay (0 or 1 period), the
-    line's transport delay L / c (a fraction of a period splits the period in two segments
-    with constant command), saturation to +/- u_max, the play hysteresis, then the spool.
+    The command path of each valve is: the board's computation delay (0 or 1 period; a
+    fraction of a period in ``const.delay``, 0 on this bench, would split the period in two
+    segments with constant command), saturation to +/- u_max, the play hysteresis, then the
+    spool.
     Commands before t = 0 are 0 V. The delays count in periods of the current ``dt`` (the
     communication step is assumed constant).
 

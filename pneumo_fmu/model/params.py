@@ -367,8 +367,8 @@ class BenchEffects(_Validated):
     ----------
     lines : int
         1: pneumatic lines between valves and chambers (a node with the line's volume at the
-        valve, the gas column with its Darcy friction to the chamber, the transport delay);
-        0: none.
+        valve, the gas column with its Darcy friction to the chamber, whose lag is the
+        wave's travel time); 0: none.
     line_L, line_d : float
         Length [m] and inner diameter [m] of each line.
     thermal : int
