@@ -276,11 +276,13 @@ def identify_lugre(data, bench, Ts, window=31, sigma1=LUGRE_PRESET["sigma1"]):
 
 
 def line_delay(config):
-    """Samples by which a command reaches the chambers of the configured bench by its
-    parameters: the board's computation delay plus the lines' transport delay L / c, rounded
-    (0 for a plant without them). It is the dead time of the command path only: the bench's
-    lines also have a node at the valve and a gas column, whose fill delays the chamber's
-    response further (:func:`response_delay`, the figure the stroke test measures)."""
+    """Samples by which a command reaches the valves of the configured bench by its
+    parameters: the board's computation delay (0 or 1; 0 for a plant without a board). It is
+    the dead time of the command path only: the lines add no transport delay (the wave's
+    travel L / c is the lag of their node at the valve and gas column), and that lag delays
+    the chamber's response further (:func:`response_delay`, the figure the stroke test
+    measures). The bench's ``const.delay``, a further dead time of the command in seconds
+    (0 on this bench), is counted in samples, rounded."""
     plant = config.make_plant()
     const = getattr(plant, "const", None)
     if const is None or not hasattr(const, "delay"):
@@ -331,10 +333,9 @@ def response_delay(config):
     chambers' dead volumes, as in the controller's model). The delay is the difference of
     the samples each takes before its true p_P (the plant's state, not a measurement) has
     moved by the stroke test's detection level (6 sensor noise standard deviations, at least
-    2 kPa), interpolated between samples, rounded. It counts the board's delay, the lines'
-    transport delay L / c and the lag of the lines' node and gas column, which
-    :func:`line_delay` leaves out. A figure of the simulation, to check the stroke test
-    against: a real bench has no delay-free twin.
+    2 kPa), interpolated between samples, rounded. It counts the board's delay and the lag
+    of the lines' node and gas column, which :func:`line_delay` leaves out. A figure of the
+    simulation, to check the stroke test against: a real bench has no delay-free twin.
 
     Returns
     -------
@@ -370,10 +371,10 @@ def stroke_test(config, max_time=3.0, hold=0.3):
 
     - the delay is the number of samples after the step before p_P leaves its level at rest
       by more than 6 noise standard deviations (at least 2 kPa), less the
-      :data:`_RESPONSE_SAMPLES` a bench without delay takes. That is the board's delay, the
-      lines' transport delay and the lag of their node and gas column: the delay of the
-      chamber's response the observer sees (:func:`response_delay`), longer than the
-      command path's dead time :func:`line_delay` (9 samples against 5 on the bench preset);
+      :data:`_RESPONSE_SAMPLES` a bench without delay takes. That is the board's delay and
+      the lag of the lines' node and gas column: the delay of the chamber's response the
+      observer sees (:func:`response_delay`), longer than the command path's dead time
+      :func:`line_delay` (5 samples against 1 on the bench preset);
     - the supply is the mean p_P over the last 50 ms, when the chamber, at the end stop,
       holds the supply pressure (less the regulator's droop at the leak's flow).
 

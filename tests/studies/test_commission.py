@@ -59,14 +59,19 @@ def test_identification_refuses_a_bad_filter_or_a_short_run(window, stop_time, m
         identify_lugre(data, config.nominal, config.Ts, window=window)
 
 
-def test_line_delay_counts_the_board_and_the_lines():
-    bench = preset_config("continuous", plant="bench")
-    # 1 board period + 1.4 m / 343 m/s = 4.1 ms
-    assert line_delay(bench) == 1 + 4
+@pytest.mark.parametrize(("effects", "samples"), [
+    ({}, 1),                                  # the board's period alone
+    ({"line_L": 3.0}, 1),                     # no transport delay of the lines: L / c = 8.7 ms
+    ({"line_L": 3.0, "comp_delay": 0}, 0),
+    ({"lines": 0, "comp_delay": 0}, 0),
+])
+def test_line_delay_counts_the_board_only(effects, samples):
+    effects = BENCH_EFFECTS.replace(**effects)
+    assert line_delay(preset_config("continuous", plant="bench", bench_effects=effects)) == samples
+
+
+def test_line_delay_is_nil_without_a_board():
     assert line_delay(preset_config("continuous", plant="realistic")) == 0
-    long = preset_config("continuous", plant="bench",
-                         bench_effects=BENCH_EFFECTS.replace(line_L=3.0, comp_delay=0))
-    assert line_delay(long) == 9
 
 
 def test_commissioning_needs_the_observer():
@@ -83,7 +88,7 @@ def test_the_commissioned_controller_keeps_an_off_nominal_bench(off_nominal_benc
     config = commissioned(off_nominal_bench)
     after = simulate_reference(config).metrics
     assert config.gains.allocate == 1.0 and config.gains.lugre_sigma0 > 0.0
-    # measured 9 samples: more than the command path's dead time (board + L / c, 5), the
+    # measured 5 samples: more than the command path's dead time (the board's 1), the
     # lines' node and gas column add the lag of their fill
     assert config.gains.obs_delay > line_delay(off_nominal_bench)
     assert before["max_pos_error_mm"] > 3.0  # 3.60 mm with the nominal friction
