@@ -27,8 +27,8 @@ INTEGER_GAIN_RANGES = MappingProxyType({"diff_order": (1, 5), "obs_delay": (0, 5
 #: LuGre friction of the ``bench`` preset (Canudas de Wit et al. 1995): breakaway and Coulomb
 #: forces [N], Stribeck velocity [m/s], bristle stiffness [N/m], damping and viscous
 #: coefficients [N.s/m]; the defaults of BenchEffects and of the controller's friction model.
-LUGRE_PRESET = MappingProxyType({"F_s": 82.0, "F_C": 32.0, "v_s": 0.018, "sigma0": 860000.0,
-                                 "sigma1": 2.1, "sigma2": 73.0})
+LUGRE_PRESET = MappingProxyType({"F_s": 90.0, "F_C": 42.0, "v_s": 0.048, "sigma0": 1600000.0,
+                                 "sigma1": 17.0, "sigma2": 73.0})
 
 
 #: The fields of each group of :class:`ControllerGains`, by meaning (``allocate``, the

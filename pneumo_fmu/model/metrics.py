@@ -56,7 +56,7 @@ PAPER_FIGURES = {
 #: --engine reference`` (8 s tracking, sensor seed 0), as
 #: :func:`pneumo_fmu.studies.sweep_report.measure_twisting_bench_activity` recomputes it (a
 #: test checks the two agree: update these figures when the bench changes).
-TWISTING_BENCH_ACTIVITY = MappingProxyType({"tv_uP_V_per_s": 146.675, "tv_uN_V_per_s": 1432.70})
+TWISTING_BENCH_ACTIVITY = MappingProxyType({"tv_uP_V_per_s": 170.956, "tv_uN_V_per_s": 1522.00})
 #: The whole objective's valve-activity bound, as a fraction of :data:`TWISTING_BENCH_ACTIVITY`.
 ACTIVITY_FRACTION = 0.1
 #: The paper's position result, the bound of every sweep: max position error <= 3 mm.
@@ -64,8 +64,8 @@ POSITION_BOUND = MappingProxyType({"max_pos_error_mm": 3.0})
 #: The paper's whole objective on the bench, the bounds a bench case must all meet: max
 #: position error <= 3 mm and max pressure error <= 0.06 bar (the twisting law's figures,
 #: :data:`PAPER_FIGURES`), and the total variation of u_P and u_N each at most one tenth of
-#: the twisting law's on the bench preset (:data:`TWISTING_BENCH_ACTIVITY`): 14.67 and
-#: 143.27 V/s.
+#: the twisting law's on the bench preset (:data:`TWISTING_BENCH_ACTIVITY`): 17.10 and
+#: 152.20 V/s.
 OBJECTIVE_BOUNDS = MappingProxyType({
     "max_pos_error_mm": PAPER_FIGURES["twisting"]["max_pos_error_mm"],
     "max_pressure_error_bar": PAPER_FIGURES["twisting"]["max_pressure_error_bar"],

@@ -436,10 +436,10 @@ class BenchEffects(_Validated):
     """
 
     lines: int = 1
-    line_L: float = 1.5
-    line_d: float = 0.0052
+    line_L: float = 1.3
+    line_d: float = 0.0063
     thermal: int = 1
-    h_wall: float = 27.0
+    h_wall: float = 59.0
     lugre: int = 1
     F_s: float = LUGRE_PRESET["F_s"]
     F_C: float = LUGRE_PRESET["F_C"]
@@ -454,20 +454,20 @@ class BenchEffects(_Validated):
     v_reg: float = 2e-3
     spool_order: int = 2
     f_spool: float = 120.0
-    zeta_spool: float = 0.54
-    hysteresis: float = 0.0022
-    gain_P: float = 1.1
-    gain_N: float = 0.93
-    b_cr_P: float = 0.32
-    b_cr_N: float = 0.4
-    offset_P: float = -0.017
-    offset_N: float = -0.021
-    leak_P: float = 1.3
-    leak_N: float = 1.5
-    leak_fall_P: float = 31.0
-    leak_fall_N: float = 11.0
-    R_s: float = 2100000.0
-    tau_s: float = 0.046
+    zeta_spool: float = 0.65
+    hysteresis: float = 0.0072
+    gain_P: float = 0.91
+    gain_N: float = 0.91
+    b_cr_P: float = 0.38
+    b_cr_N: float = 0.36
+    offset_P: float = -0.0085
+    offset_N: float = 0.0025
+    leak_P: float = 1.5
+    leak_N: float = 1.7
+    leak_fall_P: float = 47.0
+    leak_fall_N: float = 41.0
+    R_s: float = 3900000.0
+    tau_s: float = 0.049
     comp_delay: int = 1
 
     def __post_init__(self):

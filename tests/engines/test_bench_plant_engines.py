@@ -86,7 +86,7 @@ def test_the_package_holds_a_schema_valid_bench_parameter_set(ssp_path):
 @pytest.mark.parametrize(("params", "message"), [
     ({"bench.line_L": -2.0}, "parameter bench.line_L = -2.0 is outside the allowed range "
      "(0, inf)"),
-    ({"bench.F_s": 10.0}, "parameter bench.F_s = 10.0 is outside the allowed range [32, inf)"),
+    ({"bench.F_s": 10.0}, "parameter bench.F_s = 10.0 is outside the allowed range [42, inf)"),
     ({"bench.spool_order": 3}, "parameter bench.spool_order = 3 is not one of 1, 2"),
     ({"bench_effects": 2}, "parameter bench_effects = 2 is not one of 0 (False), 1 (True)"),
 ])

@@ -83,7 +83,7 @@ def test_the_preset_lies_inside_every_documented_range():
 
 @pytest.mark.parametrize(("changes", "message"), [
     ({"line_L": -1.0}, "parameter line_L = -1.0 is outside the allowed range (0, inf)"),
-    ({"F_s": 10.0}, "parameter F_s = 10.0 is outside the allowed range [32, inf)"),
+    ({"F_s": 10.0}, "parameter F_s = 10.0 is outside the allowed range [42, inf)"),
     ({"spool_order": 3}, "parameter spool_order = 3 is not one of 1, 2"),
     ({"comp_delay": 5}, "parameter comp_delay = 5 is not one of 0, 1, 2, 3, 4"),
     ({"b_cr_N": 1.0}, "parameter b_cr_N = 1.0 is outside the allowed range (0, 1)"),
@@ -123,16 +123,9 @@ def test_state_save_and_restore_covers_the_bench_states():
 
 
 #: (law, noise seed) of the bench's figures against the paper's: twisting is what the preset
-#: is calibrated on; prescribed is predicted, and its prediction at seed 2 is 3.04 mm against
-#: 1.6 (x1.90): a known failure of the held-out law (docs/bench.md, "Calibration"), kept
-#: visible as a strict xfail so that a plant that predicts it turns this red until the mark
-#: is removed
-BENCH_FIGURE_CASES = [
-    *((law, seed) for law in ("twisting", "prescribed") for seed in (0, 1, 2)
-      if (law, seed) != ("prescribed", 2)),
-    pytest.param("prescribed", 2, marks=pytest.mark.xfail(
-        strict=True, reason="held-out prescribed law at noise seed 2: 3.04 mm, x1.90")),
-]
+#: is calibrated on; prescribed is predicted, the preset's parameters untouched (docs/bench.md,
+#: "Calibration": 1.97, 2.20 and 2.02 mm against 1.6 at seeds 0, 1, 2, x1.23 to x1.37)
+BENCH_FIGURE_CASES = [(law, seed) for law in ("twisting", "prescribed") for seed in (0, 1, 2)]
 
 
 @pytest.mark.parametrize(("law", "seed"), BENCH_FIGURE_CASES)

@@ -39,8 +39,8 @@ def results(fidelity="bench", cases=BENCH_CASES):
 
 
 def test_the_activity_bound_is_a_tenth_of_the_twisting_law_on_the_bench():
-    assert OBJECTIVE_BOUNDS["tv_uP_V_per_s"] == pytest.approx(14.6675)
-    assert OBJECTIVE_BOUNDS["tv_uN_V_per_s"] == pytest.approx(143.270)
+    assert OBJECTIVE_BOUNDS["tv_uP_V_per_s"] == pytest.approx(17.0956)
+    assert OBJECTIVE_BOUNDS["tv_uN_V_per_s"] == pytest.approx(152.200)
     assert OBJECTIVE_BOUNDS["max_pos_error_mm"] == 3.0
     assert OBJECTIVE_BOUNDS["max_pressure_error_bar"] == 0.06
 
@@ -60,8 +60,8 @@ def test_a_bench_sweep_is_scored_on_the_whole_objective_by_default():
                                          "tv_uP_V_per_s": 4, "tv_uN_V_per_s": 4}
     assert group["fraction_per_bound"]["tv_uN_V_per_s"] == 0.8
     text = format_summary([group])
-    assert "tv_uN_V_per_s <= 143.27 V/s" in text and "20.0%" in text and "80.0%" in text
-    assert "valve-activity bound: tv_uP_V_per_s <= 14.67 V/s, tv_uN_V_per_s <= 143.27 V/s" in text
+    assert "tv_uN_V_per_s <= 152.20 V/s" in text and "20.0%" in text and "80.0%" in text
+    assert "valve-activity bound: tv_uP_V_per_s <= 17.10 V/s, tv_uN_V_per_s <= 152.20 V/s" in text
 
 
 @pytest.mark.parametrize("fidelity", [None, "realistic"])
