@@ -20,12 +20,12 @@ from pneumo_fmu.studies.commission import (
     line_delay,
 )
 
-#: the preset's friction: a physical pre-sliding (F_s / sigma0 = 95 um) and a dissipative
+#: the preset's friction: a physical pre-sliding (F_s / sigma0 = 56 um) and a dissipative
 #: sigma1, the ranges commissioning bounds what it identifies to
 PHYSICAL = BENCH_EFFECTS
-#: a bench whose friction is far from the preset's (breakaway 1.3x, Coulomb 0.9x, Stribeck
-#: velocity 3x, pre-sliding 183 um)
-OFF_NOMINAL = BENCH_EFFECTS.replace(F_s=110.0, F_C=30.0, v_s=0.03, sigma0=6e5)
+#: a bench whose friction is far from the preset's (breakaway 1.1x, Coulomb 0.71x, pre-sliding
+#: 100 um against 56), on which the uncommissioned preset misses the paper's 3 mm
+OFF_NOMINAL = BENCH_EFFECTS.replace(F_s=100.0, F_C=30.0, v_s=0.05, sigma0=1e6)
 
 
 @pytest.fixture(scope="module")
@@ -91,10 +91,10 @@ def test_the_commissioned_controller_keeps_an_off_nominal_bench(off_nominal_benc
     # measured 5 samples: more than the command path's dead time (the board's 1), the
     # lines' node and gas column add the lag of their fill
     assert config.gains.obs_delay > line_delay(off_nominal_bench)
-    assert before["max_pos_error_mm"] > 3.0  # 3.60 mm with the nominal friction
-    assert after["max_pos_error_mm"] < 3.0  # 1.37 mm
-    assert after["max_pressure_error_bar"] > OBJECTIVE_BOUNDS["max_pressure_error_bar"]  # 1.72
-    assert after["tv_uN_V_per_s"] > OBJECTIVE_BOUNDS["tv_uN_V_per_s"]  # 1112 V/s
+    assert before["max_pos_error_mm"] > 3.0  # 8.79 mm with the nominal friction
+    assert after["max_pos_error_mm"] < 3.0  # 0.76 mm
+    assert after["max_pressure_error_bar"] > OBJECTIVE_BOUNDS["max_pressure_error_bar"]  # 0.93
+    assert after["tv_uN_V_per_s"] > OBJECTIVE_BOUNDS["tv_uN_V_per_s"]  # 809 V/s
 
 
 def test_lugre_step_is_stable_where_euler_is_not():
