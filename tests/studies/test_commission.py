@@ -23,12 +23,12 @@ from pneumo_fmu.studies.commission import (
     line_delay,
 )
 
-#: the preset's friction: a physical pre-sliding (F_s / sigma0 = 95 um) and a dissipative
+#: the preset's friction: a physical pre-sliding (F_s / sigma0 = 56 um) and a dissipative
 #: sigma1, the ranges commissioning bounds what it identifies to
 PHYSICAL = BENCH_EFFECTS
-#: a bench whose friction is far from the preset's (breakaway 1.3x, Coulomb 0.9x, Stribeck
-#: velocity 3x, pre-sliding 183 um)
-OFF_NOMINAL = BENCH_EFFECTS.replace(F_s=110.0, F_C=30.0, v_s=0.03, sigma0=6e5)
+#: a bench whose friction is far from the preset's (breakaway 1.1x, Coulomb 0.71x, pre-sliding
+#: 100 um against 56), on which the uncommissioned preset misses the paper's 3 mm
+OFF_NOMINAL = BENCH_EFFECTS.replace(F_s=100.0, F_C=30.0, v_s=0.05, sigma0=1e6)
 
 
 @pytest.fixture(scope="module")
@@ -62,14 +62,19 @@ def test_identification_refuses_a_bad_filter_or_a_short_run(window, stop_time, m
         identify_lugre(data, config.nominal, config.Ts, window=window)
 
 
-def test_line_delay_counts_the_board_and_the_lines():
-    bench = preset_config("continuous", plant="bench")
-    # 1 board period + 1.4 m / 343 m/s = 4.1 ms
-    assert line_delay(bench) == 1 + 4
+@pytest.mark.parametrize(("effects", "samples"), [
+    ({}, 1),                                  # the board's period alone
+    ({"line_L": 3.0}, 1),                     # no transport delay of the lines: L / c = 8.7 ms
+    ({"line_L": 3.0, "comp_delay": 0}, 0),
+    ({"lines": 0, "comp_delay": 0}, 0),
+])
+def test_line_delay_counts_the_board_only(effects, samples):
+    effects = BENCH_EFFECTS.replace(**effects)
+    assert line_delay(preset_config("continuous", plant="bench", bench_effects=effects)) == samples
+
+
+def test_line_delay_is_nil_without_a_board():
     assert line_delay(preset_config("continuous", plant="realistic")) == 0
-    long = preset_config("continuous", plant="bench",
-                         bench_effects=BENCH_EFFECTS.replace(line_L=3.0, comp_delay=0))
-    assert line_delay(long) == 9
 
 
 def test_commissioning_needs_the_observer():
