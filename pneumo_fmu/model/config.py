@@ -390,10 +390,12 @@ PRESETS = MappingProxyType({p.name: p for p in (
     _preset(
         "holding",
         "continuous with a rest hold: while the reference is at rest and the position error "
-        "is within 0.3 mm, the position law's switching part is dropped and the integral "
+        "is within 1 mm, the position law's switching part is dropped and the integral "
         "actions (its integral term, the observer's d^) freeze, until the error leaves "
-        "0.9 mm or the reference moves",
-        _CONTINUOUS_OPTIONS, {**_CONTINUOUS_GAINS, "hold_band": 3e-4, "hold_release": 9e-4},
+        "2 mm or the reference moves; a stiffer pressure law (L_p 1.4e5) on a slower "
+        "pressure correction of the observer (obs_lp 85)",
+        _CONTINUOUS_OPTIONS, {**_CONTINUOUS_GAINS, "hold_band": 1e-3, "hold_release": 2e-3,
+                              "L_p": 1.4e5, "obs_lp": 85.0},
     ),
 )})
 

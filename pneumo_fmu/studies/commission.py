@@ -6,8 +6,8 @@ bench effects the breakaway force spreads 2x, the Coulomb force 3x, the Stribeck
 ``continuous`` keeps 79 % of the uncertain benches within 3 mm (docs/bench.md). Commissioning
 runs the controller once on the bench as it is, identifies a LuGre model from that run's
 measurements (:func:`identify_lugre`), and returns the gains of :func:`commissioned_gains`:
-the identified Coulomb force as the observer's friction on its estimated velocity
-(``obs_F_c``), half the input delay it measures (:func:`stroke_test`) as ``obs_delay``, and
+the identified Coulomb force as the observer's Coulomb feedforward on the desired velocity
+(``obs_F_ff``), half the input delay it measures (:func:`stroke_test`) as ``obs_delay``, and
 the quiet gains of :data:`RETUNED`. The whole LuGre model in the observer tracks better but
 its force rate in the jerk feedforward, the measured delay and the allocation of a
 saturated u_N make the valves busy and give up the pressure (docs/bench.md,
@@ -59,14 +59,14 @@ __all__ = ["COMMISSIONED_GAINS", "RETUNED", "DELAY_FRACTION", "PRESLIDING_RANGE"
            "line_delay", "response_delay", "stroke_test", "commissioned_gains",
            "commission_report", "commission", "commissioned"]
 
-#: Gains a commissioned controller retunes, whatever was measured: with the identified
-#: Coulomb force in its prediction the observer keeps its 80 rad/s, the position law a softer
-#: L_y (40 instead of 70 m/s4), no start-of-motion window and no allocation of a saturated
-#: u_N (which gives up the pressure reference). Found by experiments/commission_objective.py
-#: on the bench preset at noise seeds 0-5 and 40 uncertain benches (docs/bench.md,
-#: "Commissioning").
-RETUNED = MappingProxyType({"obs_omega": 80.0, "L_y": 40.0, "start_window": 0.0,
-                            "allocate": 0.0})
+#: Gains a commissioned controller retunes, whatever was measured: no allocation of a
+#: saturated u_N (which gives up the pressure reference). The observer's bandwidth, L_y and
+#: the start-of-motion window stay the preset's: on the bench without the line delay, 80
+#: rad/s, L_y 40 and no window (the retuning of the bench with it) make the preset
+#: ``holding`` hunt (6-9 mm at seeds 0-5). Found by experiments/holding_objective.py on the
+#: bench preset at noise seeds 0-5 and 40 draws of examples/bench-objective.toml
+#: (docs/notes/2026-12-18-tune.md).
+RETUNED = MappingProxyType({"allocate": 0.0})
 #: The gains :func:`commission` sets; the others stay the configuration's.
 COMMISSIONED_GAINS = ("obs_F_c", "obs_F_ff", "lugre_sigma0", "obs_delay", *RETUNED)
 #: Fraction of the measured input delay written as ``obs_delay`` [-]: the stroke test's delay
@@ -446,9 +446,10 @@ def commissioned_gains(gains, friction, delay):
     """The gains commissioning writes on top of ``gains``: the gains of
     :data:`COMMISSIONED_GAINS`, the others as they are.
 
-    - ``obs_F_c`` = the identified Coulomb force ``friction["lugre_F_C"]``, on the observer's
-      estimated velocity, with ``obs_F_ff`` = 0 and ``lugre_sigma0`` = 0 (no LuGre model:
-      its force rate in the jerk feedforward makes u_N busy);
+    - ``obs_F_ff`` = the identified Coulomb force ``friction["lugre_F_C"]``, the observer's
+      Coulomb feedforward on the desired velocity, with ``obs_F_c`` = 0 and ``lugre_sigma0``
+      = 0 (no LuGre model: its force rate in the jerk feedforward makes u_N busy; the
+      Coulomb force on the estimated velocity makes the rest hold hunt);
     - ``obs_delay`` = ``round(DELAY_FRACTION * delay)`` (``gains``' own when ``delay`` is 0);
     - the gains of :data:`RETUNED`.
 
@@ -467,10 +468,10 @@ def commissioned_gains(gains, friction, delay):
 
     >>> from pneumo_fmu.model.params import ControllerGains
     >>> g = commissioned_gains(ControllerGains(lambda_=61.0), {"lugre_F_C": 33.0}, 9)
-    >>> g.obs_F_c, g.obs_delay, g.L_y, g.lambda_
-    (33.0, 4, 40.0, 61.0)
+    >>> g.obs_F_ff, g.obs_F_c, g.obs_delay, g.allocate, g.lambda_
+    (33.0, 0.0, 4, False, 61.0)
     """
-    changes = {"obs_F_c": float(friction["lugre_F_C"]), "obs_F_ff": 0.0, "lugre_sigma0": 0.0}
+    changes = {"obs_F_ff": float(friction["lugre_F_C"]), "obs_F_c": 0.0, "lugre_sigma0": 0.0}
     if delay:
         changes["obs_delay"] = int(round(DELAY_FRACTION * delay))
     return gains_with(gains, {**changes, **RETUNED})
@@ -514,9 +515,10 @@ def commission_report(config, force=False, max_residual=MAX_RELATIVE_RESIDUAL):
     """Commission ``config``'s controller on its plant, with what was measured and how well.
 
     Measures the supply pressure and the input delay (:func:`stroke_test`), runs ``config``
-    once in the reference engine (the commissioning run), identifies the plant's friction
-    from its measurements (:func:`fit_lugre`) and makes the gains of
-    :func:`commissioned_gains`: the identified Coulomb force in the observer, half the
+    once in the reference engine with its rest hold off (the commissioning run), identifies
+    the plant's friction from its measurements (:func:`fit_lugre`) and makes the gains of
+    :func:`commissioned_gains`: the identified Coulomb force as the observer's Coulomb
+    feedforward, half the
     measured delay as ``obs_delay`` (the gains' own when it is 0) and the gains of
     :data:`RETUNED`; the nominal bench takes the measured supply.
 
@@ -554,7 +556,12 @@ def commission_report(config, force=False, max_residual=MAX_RELATIVE_RESIDUAL):
     except ValueError as exc:
         raise CommissioningError(f"commissioning refused: the measured supply pressure "
                                  f"{supply:.6g} Pa is not usable ({exc})") from None
-    run = simulate_reference(config)
+    # the commissioning run without the rest hold: a held rod rests in the dwells, where the
+    # run shows the pre-sliding and the breakaway (held, the fit leaves F_s / sigma0 at its
+    # bound on the bench preset and trades F_C for the viscous sigma2)
+    run = simulate_reference(dataclasses.replace(
+        config, gains=config.gains.replace(hold_band=0.0)) if config.gains.hold_band
+        else config)
     fit = fit_lugre(run.data, config.nominal, config.Ts)  # what the controller knows
     problems = tuple(fit.problems(max_residual))
     if problems and not force:

@@ -173,5 +173,5 @@ def test_the_holding_preset_is_continuous_with_the_rest_hold():
 
     holding, continuous = PRESETS["holding"], PRESETS["continuous"]
     assert holding.options == continuous.options
-    assert holding.controller_gains() == continuous.controller_gains(hold_band=3e-4,
-                                                                     hold_release=9e-4)
+    assert holding.controller_gains() == continuous.controller_gains(
+        hold_band=1e-3, hold_release=2e-3, L_p=1.4e5, obs_lp=85.0)

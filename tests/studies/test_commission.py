@@ -84,20 +84,20 @@ def test_commissioning_needs_the_observer():
 
 @pytest.mark.slow
 def test_the_commissioned_controller_meets_the_whole_objective_on_the_bench_preset():
-    """The preset misses TV u_N (224 V/s); commissioned, every bound holds (1.86 mm,
-    0.043 bar, TV 11.5 / 133 V/s; docs/bench.md)."""
-    config = preset_config("continuous", plant="bench")
-    before = simulate_reference(config).metrics
-    after_config = commissioned(config)
+    """``continuous`` commissioned misses the pressure and TV u_N (2.64 mm, 0.070 bar, TV
+    u_N 172 V/s); ``holding`` commissioned meets every bound (2.43 mm, 0.054 bar, TV 16.5 /
+    90 V/s; docs/bench.md)."""
+    missed = simulate_reference(commissioned(preset_config("continuous", plant="bench")))
+    assert not within_bounds(missed.metrics, OBJECTIVE_BOUNDS)["all"]
+    after_config = commissioned(preset_config("holding", plant="bench"))
     after = simulate_reference(after_config).metrics
-    assert not within_bounds(before, OBJECTIVE_BOUNDS)["all"]
     assert within_bounds(after, OBJECTIVE_BOUNDS) == dict.fromkeys(
         [*OBJECTIVE_BOUNDS, "all"], True), after
     g = after_config.gains
-    # the identified Coulomb force on the estimate, no LuGre model, no allocation, half the
-    # measured 9 samples of delay
-    assert g.obs_F_c == pytest.approx(BENCH_EFFECTS.F_C, rel=0.05) and g.obs_F_ff == 0.0
-    assert g.lugre_sigma0 == 0.0 and g.allocate is False and g.obs_delay == 4
+    # the identified Coulomb force as the feedforward, no LuGre model, no allocation, half
+    # the measured 5 samples of delay
+    assert g.obs_F_ff == pytest.approx(BENCH_EFFECTS.F_C, rel=0.05) and g.obs_F_c == 0.0
+    assert g.lugre_sigma0 == 0.0 and g.allocate is False and g.obs_delay == 2
 
 
 @pytest.mark.slow
@@ -119,7 +119,7 @@ def test_commissioning_writes_its_gains_and_keeps_the_others():
     base = ControllerGains(lambda_=61.0, obs_delay=3, obs_F_ff=30.0, lugre_sigma0=8e5,
                            allocate=True, start_window=0.25, obs_omega_start=140.0)
     g = commissioned_gains(base, {"lugre_F_C": 33.0, "lugre_F_s": 80.0}, 9)
-    assert (g.obs_F_c, g.obs_F_ff, g.lugre_sigma0, g.obs_delay) == (33.0, 0.0, 0.0, 4)
+    assert (g.obs_F_c, g.obs_F_ff, g.lugre_sigma0, g.obs_delay) == (0.0, 33.0, 0.0, 4)
     assert all(getattr(g, n) == v for n, v in RETUNED.items())
     assert g.replace(**{n: getattr(base, n) for n in COMMISSIONED_GAINS}) == base
     assert commissioned_gains(base, {"lugre_F_C": 33.0}, 0).obs_delay == 3  # none measured
@@ -224,14 +224,14 @@ def test_cli_simulate_commission_prints_the_gains(capsys):
                  "bench", "--stop-time", "3", "--commission", "--json", *physical]) == 0
     out, err = capsys.readouterr()
     assert "commissioning: measured supply 6.9" in err and "at a bound: none" in err
-    assert "commissioned gains: --gain obs_F_c=32." in err  # the identified F_C (32 N)
+    assert "commissioned gains: --gain obs_F_c=0 --gain obs_F_ff=41." in err  # F_C 41.2 N
     assert all(f"--gain {n}=" in err for n in COMMISSIONED_GAINS)
     assert np.isfinite(__import__("json").loads(out)["max_pos_error_mm"])
     assert main(["simulate", "--engine", "reference", "--preset", "continuous", "--plant",
-                 "bench", "--stop-time", "3", "--commission", "--gain", "obs_omega=70",
+                 "bench", "--stop-time", "3", "--commission", "--gain", "allocate=1",
                  *physical]) == 0
     err = capsys.readouterr().err
-    assert "--gain obs_omega=70 " in err and "--gain obs_omega=80" not in err  # --gain wins
+    assert "--gain allocate=1" in err and "--gain allocate=0" not in err  # --gain wins
 
 
 def test_cli_commission_without_the_observer_is_a_usage_error(capsys):

@@ -87,7 +87,7 @@ def test_a_physical_bench_is_accepted_with_its_fit_reported():
     assert g["lugre_sigma1"] < g["lugre_sigma2"] * g["lugre_F_C"] / (g["lugre_F_s"]
                                                                      - g["lugre_F_C"])
     assert g["lugre_F_C"] == pytest.approx(PHYSICAL.F_C, rel=0.05)
-    assert found.gains.obs_F_c == g["lugre_F_C"]  # the identified Coulomb force
+    assert found.gains.obs_F_ff == g["lugre_F_C"]  # the identified Coulomb force
 
 
 @pytest.mark.slow
