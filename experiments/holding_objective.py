@@ -47,11 +47,16 @@ CANDIDATES = {
     "base": ({}, {}),
     "full-delay": ({}, {"delay_fraction": 1.0}),
     "no-delay": ({}, {"delay_fraction": 0.0}),
+    "band0.7": ({"hold_band": 7e-4, "hold_release": 2e-3}, {}),
+    "band1.5": ({"hold_band": 1.5e-3, "hold_release": 3e-3}, {}),
+    "release1.5": ({"hold_release": 1.5e-3}, {}),
 }
 
 
 def _key(preset_changes, label):
-    return json.dumps(preset_changes, sort_keys=True) + "|" + label
+    # the commissioning run drops the rest hold: its bands do not change it
+    run = {k: v for k, v in preset_changes.items() if not k.startswith("hold_")}
+    return json.dumps(run, sort_keys=True) + "|" + label
 
 
 def _load_cache():

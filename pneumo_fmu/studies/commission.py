@@ -7,7 +7,7 @@ bench effects the breakaway force spreads 2x, the Coulomb force 3x, the Stribeck
 runs the controller once on the bench as it is, identifies a LuGre model from that run's
 measurements (:func:`identify_lugre`), and returns the gains of :func:`commissioned_gains`:
 the identified Coulomb force as the observer's Coulomb feedforward on the desired velocity
-(``obs_F_ff``), half the input delay it measures (:func:`stroke_test`) as ``obs_delay``, and
+(``obs_F_ff``), the input delay it measures (:func:`stroke_test`) as ``obs_delay``, and
 the quiet gains of :data:`RETUNED`. The whole LuGre model in the observer tracks better but
 its force rate in the jerk feedforward, the measured delay and the allocation of a
 saturated u_N make the valves busy and give up the pressure (docs/bench.md,
@@ -37,8 +37,8 @@ dissipativity bound sigma2 F_C / (F_s - F_C). :func:`commission_report` refuses 
 
 Commissioning also measures the supply pressure and the input delay of the bench from its
 response to a stroke (:func:`stroke_test`), not from its parameters: the supply sets the
-controller's nominal p_s (the range its valve model and pressure law work in), half the
-delay the observer's ``obs_delay`` (:data:`DELAY_FRACTION`).
+controller's nominal p_s (the range its valve model and pressure law work in), the delay
+the observer's ``obs_delay`` (:data:`DELAY_FRACTION`).
 """
 
 from __future__ import annotations
@@ -69,11 +69,13 @@ __all__ = ["COMMISSIONED_GAINS", "RETUNED", "DELAY_FRACTION", "PRESLIDING_RANGE"
 RETUNED = MappingProxyType({"allocate": 0.0})
 #: The gains :func:`commission` sets; the others stay the configuration's.
 COMMISSIONED_GAINS = ("obs_F_c", "obs_F_ff", "lugre_sigma0", "obs_delay", *RETUNED)
-#: Fraction of the measured input delay written as ``obs_delay`` [-]: the stroke test's delay
-#: counts the lag of the lines' node and gas column, which a pure delay in the observer's
-#: prediction overcompensates (on the bench preset, 9 measured samples as ``obs_delay`` give
-#: TV u_N 313 V/s, half of them 133 V/s).
-DELAY_FRACTION = 0.5
+#: Fraction of the measured input delay written as ``obs_delay`` [-]: all of it. Half of it
+#: compensated the lines' transport delay that the bench once counted twice; without it, on
+#: the preset ``holding`` commissioned (5 samples measured on the bench preset), all of it
+#: gives 4 of the first 40 draws of examples/bench-objective.toml within the whole objective
+#: against 3, and the 50 N load step deflects 0.52-0.75 mm against 0.61-0.91 mm at noise
+#: seeds 0-4 (docs/notes/2026-12-18-tune.md).
+DELAY_FRACTION = 1.0
 
 #: Physical range of the pre-sliding displacement F_s / sigma0 of a cylinder's seals [m]:
 #: the identified sigma0 is bounded to F_s / 200 um .. F_s / 10 um.
@@ -469,7 +471,7 @@ def commissioned_gains(gains, friction, delay):
     >>> from pneumo_fmu.model.params import ControllerGains
     >>> g = commissioned_gains(ControllerGains(lambda_=61.0), {"lugre_F_C": 33.0}, 9)
     >>> g.obs_F_ff, g.obs_F_c, g.obs_delay, g.allocate, g.lambda_
-    (33.0, 0.0, 4, False, 61.0)
+    (33.0, 0.0, 9, False, 61.0)
     """
     changes = {"obs_F_ff": float(friction["lugre_F_C"]), "obs_F_c": 0.0, "lugre_sigma0": 0.0}
     if delay:
@@ -518,8 +520,8 @@ def commission_report(config, force=False, max_residual=MAX_RELATIVE_RESIDUAL):
     once in the reference engine with its rest hold off (the commissioning run), identifies
     the plant's friction from its measurements (:func:`fit_lugre`) and makes the gains of
     :func:`commissioned_gains`: the identified Coulomb force as the observer's Coulomb
-    feedforward, half the
-    measured delay as ``obs_delay`` (the gains' own when it is 0) and the gains of
+    feedforward, the measured delay as ``obs_delay`` (the gains' own when it is 0) and the
+    gains of
     :data:`RETUNED`; the nominal bench takes the measured supply.
 
     Parameters

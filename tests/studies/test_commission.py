@@ -94,32 +94,31 @@ def test_the_commissioned_controller_meets_the_whole_objective_on_the_bench_pres
     assert within_bounds(after, OBJECTIVE_BOUNDS) == dict.fromkeys(
         [*OBJECTIVE_BOUNDS, "all"], True), after
     g = after_config.gains
-    # the identified Coulomb force as the feedforward, no LuGre model, no allocation, half
-    # the measured 5 samples of delay
+    # the identified Coulomb force as the feedforward, no LuGre model, no allocation, the
+    # measured 5 samples of delay
     assert g.obs_F_ff == pytest.approx(BENCH_EFFECTS.F_C, rel=0.05) and g.obs_F_c == 0.0
-    assert g.lugre_sigma0 == 0.0 and g.allocate is False and g.obs_delay == 2
+    assert g.lugre_sigma0 == 0.0 and g.allocate is False and g.obs_delay == 5
 
 
 @pytest.mark.slow
-def test_the_commissioned_controller_on_an_off_nominal_bench_is_quiet_not_precise(
+def test_the_commissioned_controller_on_an_off_nominal_bench_misses_the_objective(
         off_nominal_bench):
-    """The price of quiet gains: on a bench with 3.7x stiction the commissioned controller
-    keeps the valve activity (TV 11.5 / 137 V/s) but neither the position (7.7 mm, against
-    3.6 uncommissioned and 1.4 with the LuGre model of the previous commissioning) nor the
-    pressure (0.066 bar; docs/bench.md)."""
+    """On a bench with 3.7x stiction ``continuous`` commissioned halves the position error
+    (4.13 mm, against 8.79 uncommissioned) but misses 3 mm, the pressure (0.071 bar) and
+    TV u_N (451 V/s, against 298; docs/bench.md)."""
     before = simulate_reference(off_nominal_bench).metrics
     after = simulate_reference(commissioned(off_nominal_bench)).metrics
-    assert before["tv_uN_V_per_s"] > OBJECTIVE_BOUNDS["tv_uN_V_per_s"]  # 404 V/s
+    assert before["tv_uN_V_per_s"] > OBJECTIVE_BOUNDS["tv_uN_V_per_s"]  # 298 V/s
     ok = within_bounds(after, OBJECTIVE_BOUNDS)
-    assert ok["tv_uP_V_per_s"] and ok["tv_uN_V_per_s"] and not ok["max_pressure_error_bar"]
-    assert after["max_pos_error_mm"] > before["max_pos_error_mm"] > 3.0  # 7.71 and 3.60 mm
+    assert not (ok["max_pos_error_mm"] or ok["max_pressure_error_bar"] or ok["tv_uN_V_per_s"])
+    assert before["max_pos_error_mm"] > after["max_pos_error_mm"] > 3.0  # 8.79 and 4.13 mm
 
 
 def test_commissioning_writes_its_gains_and_keeps_the_others():
     base = ControllerGains(lambda_=61.0, obs_delay=3, obs_F_ff=30.0, lugre_sigma0=8e5,
                            allocate=True, start_window=0.25, obs_omega_start=140.0)
     g = commissioned_gains(base, {"lugre_F_C": 33.0, "lugre_F_s": 80.0}, 9)
-    assert (g.obs_F_c, g.obs_F_ff, g.lugre_sigma0, g.obs_delay) == (0.0, 33.0, 0.0, 4)
+    assert (g.obs_F_c, g.obs_F_ff, g.lugre_sigma0, g.obs_delay) == (0.0, 33.0, 0.0, 9)
     assert all(getattr(g, n) == v for n, v in RETUNED.items())
     assert g.replace(**{n: getattr(base, n) for n in COMMISSIONED_GAINS}) == base
     assert commissioned_gains(base, {"lugre_F_C": 33.0}, 0).obs_delay == 3  # none measured
