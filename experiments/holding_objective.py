@@ -45,11 +45,15 @@ KEYS = (*ROW, "tv_uP_V_per_s", "tv_uN_V_per_s")
 #: name: (changes of the preset holding's gains, changes of what commissioning writes)
 CANDIDATES = {
     "base": ({}, {}),
+    "half-delay": ({}, {"delay_fraction": 0.5}),
     "full-delay": ({}, {"delay_fraction": 1.0}),
     "no-delay": ({}, {"delay_fraction": 0.0}),
     "band0.7": ({"hold_band": 7e-4, "hold_release": 2e-3}, {}),
     "band1.5": ({"hold_band": 1.5e-3, "hold_release": 3e-3}, {}),
     "release1.5": ({"hold_release": 1.5e-3}, {}),
+    "lp70": ({"obs_lp": 70.0, "L_p": 1.3e5}, {}),
+    "omega70": ({}, {"obs_omega": 70.0}),
+    "Ly50": ({}, {"L_y": 50.0}),
 }
 
 

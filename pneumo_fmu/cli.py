@@ -196,8 +196,8 @@ def build_parser():
                      help="commission the controller on the plant first: a stroke test that "
                      "measures the supply pressure and the input delay, then one run in the "
                      "reference engine, from which the plant's friction is identified: its "
-                     "Coulomb force goes into the observer, with half the measured delay "
-                     "and quiet gains; the fit and the commissioned gains are printed to "
+                     "Coulomb force goes into the observer's feedforward, with the measured delay "
+                     "and no allocation; the fit and the commissioned gains are printed to "
                      "standard error, "
                      "an explicit --gain overrides them, and a fit that cannot be trusted exits "
                      "with status 1")
