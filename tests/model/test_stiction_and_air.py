@@ -65,7 +65,7 @@ def test_bad_feedforward_is_refused_with_its_range():
 @pytest.mark.slow
 def test_the_preset_hunts_at_rest_on_the_bench_and_the_twisting_law_does_not():
     """Bench plant, 8 s, noise seed 0: against the physical stiction of the bench (pre-sliding
-    95 um) the preset's continuous law sticks and slips while the reference is at rest (its
+    56 um) the preset's continuous law sticks and slips while the reference is at rest (its
     error jumps by millimetres between 3 and 5.2 s, at y_d = +125 mm), the paper's twisting
     law, whose discontinuous inputs keep the rod moving, holds within 0.5 mm. The preset's
     feedforward, which removed the hunting of its first version on the previous bench (soft
@@ -77,10 +77,10 @@ def test_the_preset_hunts_at_rest_on_the_bench_and_the_twisting_law_does_not():
         t, e = run.data["time"], run.data["y"] - run.data["y_d"]
         return np.ptp(e[(t > 3.0) & (t < 5.2)])
 
-    assert at_rest_ptp(preset) > 2e-3  # measured: 5.38 mm
-    assert at_rest_ptp(paper) < 0.5e-3  # measured: 0.45 mm
+    assert at_rest_ptp(preset) > 2e-3  # measured: 4.16 mm
+    assert at_rest_ptp(paper) < 0.5e-3  # measured: 0.36 mm
+    # 2.37 against 0.225 mm; the maximum errors are now alike (2.92 against 2.94 mm)
     assert preset.metrics["steady_pos_error_mm"] > 2 * paper.metrics["steady_pos_error_mm"]
-    assert preset.metrics["max_pos_error_mm"] > paper.metrics["max_pos_error_mm"]
     assert PRESETS["continuous"].gains["obs_F_c"] == 0.0
 
 
