@@ -129,9 +129,11 @@ def test_the_preset_keeps_the_sub_step_of_the_realistic_plant():
     c = BenchConstants(BenchParameters(), RealisticEffects(), BENCH_EFFECTS, f_v=150.0)
     assert c.h_const == 1e-4
     assert c.substep(0.0, 1e-3) == 10
-    assert c.substep(0.2, 1e-3) == 10  # the preset's bristle: 8.6e5 / 32 * 0.35 m/s = 9.4e3 1/s
-    # at 0.66 m/s the bristle asks for shorter sub-steps: 8.6e5 / 32 * 0.81 m/s = 2.2e4 1/s
-    assert c.substep(0.66, 1e-3) == math.ceil(1e-3 * c.z_rate * (0.66 + c.v_margin)) == 22
+    assert c.substep(0.1, 1e-3) == 10  # the preset's bristle: 1.6e6 / 42 * 0.25 m/s = 9.7e3 1/s
+    # faster the bristle asks for shorter sub-steps: 1.6e6 / 42 * 0.35 m/s = 1.3e4 1/s at
+    # 0.2 m/s, 1.6e6 / 42 * 0.81 m/s = 3.1e4 1/s at 0.66 m/s
+    assert c.substep(0.2, 1e-3) == 14
+    assert c.substep(0.66, 1e-3) == math.ceil(1e-3 * c.z_rate * (0.66 + c.v_margin)) == 32
     stiff = BenchConstants(BenchParameters(), RealisticEffects(),
                            BENCH_EFFECTS.replace(sigma0=1e6, F_C=20.0), f_v=150.0)
     assert stiff.substep(0.66, 1e-3) == math.ceil(1e-3 * 1e6 / 20.0 * (0.66 + stiff.v_margin))

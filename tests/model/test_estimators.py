@@ -14,7 +14,7 @@ from pneumo_fmu.model.params import (
 )
 
 #: the stiffest bristles a bench may have: the top of the sigma0 range, a pre-sliding
-#: F_s / sigma0 = 82 N / 6e6 N/m = 14 um, near the 10 um floor of PRESLIDING_RANGE
+#: F_s / sigma0 = 90 N / 6e6 N/m = 15 um, near the 10 um floor of PRESLIDING_RANGE
 STIFF = BENCH_EFFECT_RANGES["sigma0"][1]
 
 
