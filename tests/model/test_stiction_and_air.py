@@ -65,7 +65,7 @@ def test_bad_feedforward_is_refused_with_its_range():
 @pytest.mark.slow
 def test_the_preset_hunts_at_rest_on_the_bench_and_the_twisting_law_does_not():
     """Bench plant, 8 s, noise seed 0: against the physical stiction of the bench (pre-sliding
-    95 um) the preset's continuous law sticks and slips while the reference is at rest (its
+    56 um) the preset's continuous law sticks and slips while the reference is at rest (its
     error jumps by millimetres between 3 and 5.2 s, at y_d = +125 mm), the paper's twisting
     law, whose discontinuous inputs keep the rod moving, holds within 0.5 mm. The preset's
     feedforward, which removed the hunting of its first version on the previous bench (soft
@@ -77,10 +77,10 @@ def test_the_preset_hunts_at_rest_on_the_bench_and_the_twisting_law_does_not():
         t, e = run.data["time"], run.data["y"] - run.data["y_d"]
         return np.ptp(e[(t > 3.0) & (t < 5.2)])
 
-    assert at_rest_ptp(preset) > 2e-3  # measured: 5.38 mm
-    assert at_rest_ptp(paper) < 0.5e-3  # measured: 0.45 mm
+    assert at_rest_ptp(preset) > 2e-3  # measured: 4.16 mm
+    assert at_rest_ptp(paper) < 0.5e-3  # measured: 0.36 mm
+    # 2.37 against 0.225 mm; the maximum errors are now alike (2.92 against 2.94 mm)
     assert preset.metrics["steady_pos_error_mm"] > 2 * paper.metrics["steady_pos_error_mm"]
-    assert preset.metrics["max_pos_error_mm"] > paper.metrics["max_pos_error_mm"]
     assert PRESETS["continuous"].gains["obs_F_c"] == 0.0
 
 
@@ -159,12 +159,12 @@ def test_the_observers_restart_at_each_start_of_motion_and_its_state():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("draw", [158, 184])
+@pytest.mark.parametrize("draw", [63, 184])
 def test_the_start_of_motion_window_brings_failing_uncertain_benches_within_3_mm(draw):
     """Two draws of the bench-uncertainty sweep that the preset continuous fails without its
-    start-of-motion window (its second version: 5.01 and 4.30 mm) and that the window alone
-    (1.97, 1.77 mm) and the preset as it is (1.07, 2.13 mm) bring within the paper's 3 mm, on
-    the recalibrated bench (``python experiments/start_window_draws.py`` lists every draw);
+    start-of-motion window (its second version: 4.72 and 4.92 mm) and that the window alone
+    (1.71, 1.46 mm) and the preset as it is (1.65, 2.38 mm) bring within the paper's 3 mm, on
+    the bench recalibrated without the line delay (``python experiments/start_window_draws.py`` lists every draw);
     the restart example keeps the same draws and its own gains."""
     from pneumo_fmu.studies.sweep_spec import case_config, expand_cases, load_spec
 
