@@ -393,9 +393,10 @@ PRESETS = MappingProxyType({p.name: p for p in (
         "is within 1 mm, the position law's switching part is dropped and the integral "
         "actions (its integral term, the observer's d^) freeze, until the error leaves "
         "2 mm or the reference moves; a stiffer pressure law (L_p 1.4e5) on a slower "
-        "pressure correction of the observer (obs_lp 85)",
+        "pressure correction of the observer (obs_lp 85), and a sharper Coulomb "
+        "feedforward (obs_v_ff 1 mm/s)",
         _CONTINUOUS_OPTIONS, {**_CONTINUOUS_GAINS, "hold_band": 1e-3, "hold_release": 2e-3,
-                              "L_p": 1.4e5, "obs_lp": 85.0},
+                              "L_p": 1.4e5, "obs_lp": 85.0, "obs_v_ff": 1e-3},
     ),
 )})
 

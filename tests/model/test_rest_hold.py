@@ -174,4 +174,28 @@ def test_the_holding_preset_is_continuous_with_the_rest_hold():
     holding, continuous = PRESETS["holding"], PRESETS["continuous"]
     assert holding.options == continuous.options
     assert holding.controller_gains() == continuous.controller_gains(
-        hold_band=1e-3, hold_release=2e-3, L_p=1.4e5, obs_lp=85.0)
+        hold_band=1e-3, hold_release=2e-3, L_p=1.4e5, obs_lp=85.0, obs_v_ff=1e-3)
+
+
+@pytest.mark.slow
+def test_holding_commissioned_beats_twisting_on_the_bench_preset_and_the_load_step():
+    """Seed 0 of the bench preset, commissioned: 2.42 mm, 0.170 mm, 0.0555 bar and a 50 N
+    step deflection of 0.199 mm, against twisting's 2.945 mm, 0.225 mm, 0.0577 bar and
+    0.508 mm (docs/controller.md, "Rest hold"); the whole objective holds."""
+    from pneumo_fmu.engines.monolithic import simulate_reference
+    from pneumo_fmu.model.config import preset_config
+    from pneumo_fmu.model.metrics import OBJECTIVE_BOUNDS, within_bounds
+    from pneumo_fmu.studies.commission import commissioned
+
+    rows = {}
+    for scenario in ("tracking", "disturbance"):
+        rows["holding", scenario] = simulate_reference(commissioned(preset_config(
+            "holding", plant="bench", scenario=scenario))).metrics
+        rows["twisting", scenario] = simulate_reference(preset_config(
+            "paper", law="twisting", plant="bench", scenario=scenario)).metrics
+    held, twisting = rows["holding", "tracking"], rows["twisting", "tracking"]
+    assert within_bounds(held, OBJECTIVE_BOUNDS)["all"], held
+    for name in ("max_pos_error_mm", "steady_pos_error_mm", "max_pressure_error_bar"):
+        assert held[name] < twisting[name], name
+    assert (rows["holding", "disturbance"]["deflection_mm"]
+            < rows["twisting", "disturbance"]["deflection_mm"])

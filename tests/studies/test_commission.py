@@ -84,9 +84,9 @@ def test_commissioning_needs_the_observer():
 
 @pytest.mark.slow
 def test_the_commissioned_controller_meets_the_whole_objective_on_the_bench_preset():
-    """``continuous`` commissioned misses the pressure and TV u_N (2.64 mm, 0.070 bar, TV
-    u_N 172 V/s); ``holding`` commissioned meets every bound (2.43 mm, 0.054 bar, TV 16.5 /
-    90 V/s; docs/bench.md)."""
+    """``continuous`` commissioned misses the pressure and TV u_N (2.55 mm, 0.062 bar, TV
+    u_N 403 V/s); ``holding`` commissioned meets every bound (2.42 mm, 0.056 bar, TV 15.8 /
+    131 V/s; docs/controller.md, "Rest hold")."""
     missed = simulate_reference(commissioned(preset_config("continuous", plant="bench")))
     assert not within_bounds(missed.metrics, OBJECTIVE_BOUNDS)["all"]
     after_config = commissioned(preset_config("holding", plant="bench"))
