@@ -164,8 +164,8 @@ def test_the_start_of_motion_window_brings_failing_uncertain_benches_within_3_mm
     """Two draws of the bench-uncertainty sweep that the preset continuous fails without its
     start-of-motion window (its second version: 4.72 and 4.92 mm) and that the window alone
     (1.71, 1.46 mm) and the preset as it is (1.65, 2.38 mm) bring within the paper's 3 mm, on
-    the bench recalibrated without the line delay (``python experiments/start_window_draws.py`` lists every draw);
-    the restart example keeps the same draws and its own gains."""
+    the bench recalibrated without the line delay (``python experiments/start_window_draws.py``
+    lists every draw); the restart example keeps the same draws and its own gains."""
     from pneumo_fmu.studies.sweep_spec import case_config, expand_cases, load_spec
 
     base = load_spec(EXAMPLES / "bench-uncertainty-continuous.toml")

@@ -40,7 +40,7 @@ def test_it_draws_the_commissioned_benches_and_the_new_classes(spec):
         k: v for k, v in base.random.items() if k != "bench_effects.comp_delay"}
     assert spec.seed == base.seed and spec.samples >= 200
     assert spec.fixed["commission"] is True and spec.fixed["fidelity"] == "bench"
-    assert spec.fixed["preset"] == "continuous" and spec.fixed["bench_effects.comp_delay"] == 2
+    assert spec.fixed["preset"] == "holding" and spec.fixed["bench_effects.comp_delay"] == 2
     assert spec.random["bench_effects.friction_model"].args == ("lugre", "stribeck",
                                                                "elastoplastic")
     assert spec.random["drift.p_s"].args == (6e5, 7.5e5)
