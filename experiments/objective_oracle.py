@@ -58,32 +58,38 @@ from pneumo_fmu.studies.sweep_spec import case_config
 #: The plant's friction structures the draws run with (None: as drawn, LuGre).
 STRUCTURES = (None, "stribeck", "elastoplastic")
 
-#: The inputs of the paper's twisting law on the oracle observer.
-TWISTING = {"preset": "paper", "law": "twisting", "observer": "high-gain"}
-
 #: The oracle's tuning common to most rows: no start-of-motion window (the told force needs
-#: none), the told force at 30 rad/s, no friction-rate feedforward.
+#: none).
 _QUIET = {"start_window": 0.0}
 
-#: (label, oracle, input changes, gain changes, told force cut-off [rad/s] (0: unfiltered),
-#: friction-rate cut-off [rad/s] (0: no rate feedforward), valve offsets told); oracle
-#: False: the preset as it is, told nothing.
+#: The rest hold of the preset ``holding`` on top of :data:`_QUIET`.
+_HOLD = {**_QUIET, "hold_band": 3e-4, "hold_release": 9e-4}
+
+#: (label, oracle, input changes, gain changes, told force cut-off [rad/s] (0: unfiltered;
+#: None: the friction not told, the configuration's own feedforward kept), friction-rate
+#: cut-off [rad/s] (0: no rate feedforward), valve offsets told); oracle False: the
+#: configuration as it is, told nothing (not in the per-draw best).
 CONFIGURATIONS = (
     ("continuous (the preset, told nothing)", False, {}, {}, 0.0, 0.0, False),
-    ("oracle, the preset's gains, force unfiltered", True, {}, {}, 0.0,
-     estimation.FRICTION_RATE_CUTOFF, True),
-    ("oracle, no window, force at 30 rad/s", True, {}, _QUIET, 30.0, 0.0, True),
-    ("  the same, valve offsets not told", True, {}, _QUIET, 30.0, 0.0, False),
-    ("  obs_omega 60", True, {}, {**_QUIET, "obs_omega": 60.0}, 30.0, 0.0, True),
-    ("  obs_omega 40, L_y 30", True, {}, {**_QUIET, "obs_omega": 40.0, "L_y": 30.0}, 30.0,
+    ("holding, obs_lp 50 (told nothing)", False, {"preset": "holding"}, {"obs_lp": 50.0},
+     0.0, 0.0, False),
+    ("oracle continuous, no window, force at 30 rad/s", True, {}, _QUIET, 30.0, 0.0, True),
+    ("oracle holding, no window, force at 30 rad/s, obs_lp 50", True, {},
+     {**_HOLD, "obs_lp": 50.0}, 30.0, 0.0, True),
+    ("oracle holding, friction not told, obs_lp 100", True, {"preset": "holding"}, {}, None,
      0.0, True),
-    ("  obs_omega 60, L_y 40, force at 10 rad/s", True, {},
-     {**_QUIET, "obs_omega": 60.0, "L_y": 40.0}, 10.0, 0.0, True),
-    ("oracle twisting (the paper's), force at 30 rad/s", True, TWISTING, {}, 30.0, 0.0, True),
+    ("  obs_lp 70", True, {"preset": "holding"}, {"obs_lp": 70.0}, None, 0.0, True),
+    ("  obs_lp 50", True, {"preset": "holding"}, {"obs_lp": 50.0}, None, 0.0, True),
+    ("  obs_lp 30", True, {"preset": "holding"}, {"obs_lp": 30.0}, None, 0.0, True),
+    ("  obs_lp 70, obs_omega 60", True, {"preset": "holding"},
+     {"obs_lp": 70.0, "obs_omega": 60.0}, None, 0.0, True),
+    ("  obs_lp 50, obs_omega 60", True, {"preset": "holding"},
+     {"obs_lp": 50.0, "obs_omega": 60.0}, None, 0.0, True),
 )
 
 
-def oracle_config(inputs, structure=None, changes=None, gains=None, oracle=True):
+def oracle_config(inputs, structure=None, changes=None, gains=None, oracle=True,
+                  friction=True):
     """The :class:`SimulationConfig` of one draw under one configuration.
 
     Parameters
@@ -93,13 +99,16 @@ def oracle_config(inputs, structure=None, changes=None, gains=None, oracle=True)
     structure : str, optional
         The plant's friction structure (``bench_effects.friction_model``; None: as drawn).
     changes : dict, optional
-        Input changes (another preset or law, :data:`TWISTING`).
+        Input changes (another preset or law).
     gains : dict, optional
         Gain changes on top of the oracle's.
     oracle : bool
         Give the controller the draw's delay, supply and mass and a LuGre observer (whose
         model :func:`told_plant` replaces by the plant's force), and allocate = 0;
         False: the configuration as the inputs give it.
+    friction : bool
+        With ``oracle``: the LuGre observer whose model the plant's force replaces; False:
+        the configuration's own friction feedforward (the friction not told).
     """
     inputs = {**inputs, **(changes or {})}
     if structure is not None:
@@ -107,8 +116,8 @@ def oracle_config(inputs, structure=None, changes=None, gains=None, oracle=True)
     config, _ = case_config(inputs)
     if not oracle:
         return dataclasses.replace(config, gains=gains_with(config.gains, gains or {}))
-    own = {"obs_delay": line_delay(config), "allocate": False,
-           **{f"lugre_{n}": getattr(BENCH_EFFECTS, n) for n in LUGRE}, **(gains or {})}
+    lugre = {f"lugre_{n}": getattr(BENCH_EFFECTS, n) for n in LUGRE} if friction else {}
+    own = {"obs_delay": line_delay(config), "allocate": False, **lugre, **(gains or {})}
     nominal = config.nominal.replace(p_s=config.bench.p_s, M=config.bench.M)
     return dataclasses.replace(config, nominal=nominal, gains=gains_with(config.gains, own))
 
@@ -117,10 +126,11 @@ def told_plant(told=0.0, rate=estimation.FRICTION_RATE_CUTOFF, valves=True):
     """A context of :func:`friction_oracle.closed_loop`: the controller told the plant.
 
     The controller's LuGre model is replaced by the plant's friction force, low-passed at
-    ``told`` rad/s (0: as it is), and its rate in the jerk feedforward is low-passed at
-    ``rate`` rad/s (0: no feedforward). ``valves``: each valve's null offset (``offset_P``,
-    ``offset_N``) is taken off its command before the plant (the recorded commands, whose
-    activity is scored, are the controller's).
+    ``told`` rad/s (0: as it is; None: the friction not told, the model kept), and its rate
+    in the jerk feedforward is low-passed at ``rate`` rad/s (0: no feedforward).
+    ``valves``: each valve's null offset (``offset_P``, ``offset_N``) is taken off its
+    command before the plant (the recorded commands, whose activity is scored, are the
+    controller's).
     """
 
     @contextlib.contextmanager
@@ -130,17 +140,18 @@ def told_plant(told=0.0, rate=estimation.FRICTION_RATE_CUTOFF, valves=True):
 
         def lugre_step(z, v, h, *params):
             force = plant_friction_force(plant)
-            if told > 0.0 and filtered:  # backward Euler of F' = told (force - F)
+            if told and filtered:  # backward Euler of F' = told (force - F)
                 wh = told * h
                 force = filtered[0] + (force - filtered[0]) * wh / (1.0 + wh)
             filtered[:] = [force]
             return z, force
 
+        lugre_told = lugre_step if told is not None else saved[0]
         if valves:
             step, c = plant.step, plant.const
             plant.step = lambda u_P, u_N, h: step(u_P - c.off_P * c.u_max,
                                                    u_N - c.off_N * c.u_max, h)
-        estimation.lugre_step, estimation.FRICTION_RATE_CUTOFF = lugre_step, rate
+        estimation.lugre_step, estimation.FRICTION_RATE_CUTOFF = lugre_told, rate
         try:
             yield
         finally:
@@ -152,7 +163,7 @@ def told_plant(told=0.0, rate=estimation.FRICTION_RATE_CUTOFF, valves=True):
 def run(inputs, structure, oracle, changes, gains, told, rate, valves):
     """``{metric: value}`` of the bounded metrics of one draw under one configuration (a row
     of :data:`CONFIGURATIONS` without its label)."""
-    config = oracle_config(inputs, structure, changes, gains, oracle)
+    config = oracle_config(inputs, structure, changes, gains, oracle, told is not None)
     data = closed_loop(config, told_plant(told, rate, valves) if oracle else None)
     metrics = RunResult(config, data, 0.0).metrics
     return {k: (v if math.isfinite(v) else math.inf)
@@ -219,15 +230,16 @@ def main(argv=None):
         for structure in STRUCTURES:
             name = structure or "lugre"
             print(f"plant friction {name}:", flush=True)
-            table, oracle_flags = {}, []
+            table, oracle_flags, single = {}, [], {}
             runs[name] = {}
             for label, *configuration in CONFIGURATIONS:
                 rows = pool.map(_run, [(c, structure, *configuration) for c in cases])
                 runs[name][label.strip()] = rows
                 flags = within(rows)
+                table[label.strip()] = fractions(flags)
                 if configuration[0]:
                     oracle_flags.append(flags)
-                table[label.strip()] = fractions(flags)
+                    single[label.strip()] = table[label.strip()]["all"]
                 print(_line(label, table[label.strip()]) +
                       f"   ({time.perf_counter() - start:.0f} s)", flush=True)
             # the per-draw best: a draw counts when one oracle tuning keeps it (each bound on
@@ -238,7 +250,10 @@ def main(argv=None):
                 [f["max_pos_error_mm"] & f["max_pressure_error_bar"] for f in oracle_flags],
                 axis=0)))
             table["per-draw best of the oracle tunings"] = best
+            table["best single oracle tuning"] = max(single.items(), key=lambda kv: kv[1])
             print(_line("per-draw best of the oracle tunings", best), flush=True)
+            print("  best single oracle tuning: {} ({:.1f} %)".format(
+                *table["best single oracle tuning"]), flush=True)
             counts, alone = nearest_misses(oracle_flags)
             table["fewest bounds failed"] = counts
             table["failing one bound alone"] = alone
