@@ -85,6 +85,16 @@ CONFIGURATIONS = (
      {"obs_lp": 70.0, "obs_omega": 60.0}, None, 0.0, True),
     ("  obs_lp 50, obs_omega 60", True, {"preset": "holding"},
      {"obs_lp": 50.0, "obs_omega": 60.0}, None, 0.0, True),
+    ("  obs_lp 70, obs_omega 100", True, {"preset": "holding"},
+     {"obs_lp": 70.0, "obs_omega": 100.0}, None, 0.0, True),
+    ("  obs_lp 70, hold 0.5 / 1.5 mm", True, {"preset": "holding"},
+     {"obs_lp": 70.0, "hold_band": 5e-4, "hold_release": 1.5e-3}, None, 0.0, True),
+    ("  obs_lp 50, valve offsets not told", True, {"preset": "holding"}, {"obs_lp": 50.0},
+     None, 0.0, False),
+    ("oracle holding, window kept, force at 10 rad/s, obs_lp 70", True,
+     {"preset": "holding"}, {"obs_lp": 70.0}, 10.0, 0.0, True),
+    ("oracle continuous, no window, force at 30 rad/s, obs_lp 70", True, {},
+     {**_QUIET, "obs_lp": 70.0}, 30.0, 0.0, True),
 )
 
 
@@ -230,7 +240,7 @@ def main(argv=None):
         for structure in STRUCTURES:
             name = structure or "lugre"
             print(f"plant friction {name}:", flush=True)
-            table, oracle_flags, single = {}, [], {}
+            table, oracle_flags, single, parent = {}, [], {}, ""
             runs[name] = {}
             for label, *configuration in CONFIGURATIONS:
                 rows = pool.map(_run, [(c, structure, *configuration) for c in cases])
@@ -239,7 +249,9 @@ def main(argv=None):
                 table[label.strip()] = fractions(flags)
                 if configuration[0]:
                     oracle_flags.append(flags)
-                    single[label.strip()] = table[label.strip()]["all"]
+                    parent = parent if label.startswith(" ") else label
+                    full = f"{parent}, {label.strip()}" if label.startswith(" ") else label
+                    single[full] = table[label.strip()]["all"]
                 print(_line(label, table[label.strip()]) +
                       f"   ({time.perf_counter() - start:.0f} s)", flush=True)
             # the per-draw best: a draw counts when one oracle tuning keeps it (each bound on
