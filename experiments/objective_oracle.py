@@ -14,22 +14,26 @@ Every oracle configuration knows, of the draw's plant:
   enters the jerk feedforward, low-passed at ``rate`` rad/s (0: none). ``told`` > 0
   low-passes the told force itself at that many rad/s before the controller sees it (a
   first order): the bristle force of a stiff bench changes within a sample, faster than
-  the valves can answer, and cancelling it whole excites the loop;
-- **its delay**: ``obs_delay`` is the board delay plus the lines' L / c in samples
-  (:func:`~pneumo_fmu.studies.commission.line_delay`);
+  the valves can answer, and cancelling it whole excites the loop. ``told`` None leaves
+  the knowledge unused: the configuration keeps its own friction feedforward (an oracle
+  may ignore what it knows, so those rows belong to the family too);
+- **its delay**: ``obs_delay`` is the command's dead time in samples
+  (:func:`~pneumo_fmu.studies.commission.line_delay`, the board's delay: 0 or 1);
 - **its supply and mass** in the controller's nominal model (``nominal.p_s``, ``nominal.M``;
   the spec draws neither, so this changes nothing on its draws);
 - **its valve null offsets** (``offset_P``, ``offset_N``), taken off the commands before the
   plant (one row without them);
 
 and keeps the pressure reference (``allocate`` = 0). The tunings are the preset
-``continuous``'s law with other observer bandwidths and L_y, and the paper's twisting law
-(its pressure law, no equivalent control) on the same oracle observer. The per-draw best
-over the oracle tunings is the floor of that family; the preset itself, told nothing, is
-the first row.
+``continuous``'s law and the preset ``holding``'s (the same law with the rest hold,
+``hold_band`` / ``hold_release``) with other observer bandwidths (``obs_omega``), pressure
+corrections (``obs_lp``) and hold bands. The per-draw best over the oracle tunings is the
+floor of that family; the presets ``continuous`` and ``holding`` (obs_lp 50), told nothing,
+are the first rows and are not in it.
 
-    python experiments/objective_oracle.py --draws 60    # 1440 runs, 17 min on the shared
-                                                          # 2 cores (0.7 s a run)
+    python experiments/objective_oracle.py --draws 60 --workers 1
+    # 2700 runs, 15 configurations x 60 draws x 3 structures: 15 min 30 s with one
+    # worker on the shared 2 cores (0.34 s a run)
 """
 
 from __future__ import annotations
