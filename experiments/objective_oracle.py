@@ -14,22 +14,26 @@ Every oracle configuration knows, of the draw's plant:
   enters the jerk feedforward, low-passed at ``rate`` rad/s (0: none). ``told`` > 0
   low-passes the told force itself at that many rad/s before the controller sees it (a
   first order): the bristle force of a stiff bench changes within a sample, faster than
-  the valves can answer, and cancelling it whole excites the loop;
-- **its delay**: ``obs_delay`` is the board delay plus the lines' L / c in samples
-  (:func:`~pneumo_fmu.studies.commission.line_delay`);
+  the valves can answer, and cancelling it whole excites the loop. ``told`` None leaves
+  the knowledge unused: the configuration keeps its own friction feedforward (an oracle
+  may ignore what it knows, so those rows belong to the family too);
+- **its delay**: ``obs_delay`` is the command's dead time in samples
+  (:func:`~pneumo_fmu.studies.commission.line_delay`, the board's delay: 0 or 1);
 - **its supply and mass** in the controller's nominal model (``nominal.p_s``, ``nominal.M``;
   the spec draws neither, so this changes nothing on its draws);
 - **its valve null offsets** (``offset_P``, ``offset_N``), taken off the commands before the
   plant (one row without them);
 
 and keeps the pressure reference (``allocate`` = 0). The tunings are the preset
-``continuous``'s law with other observer bandwidths and L_y, and the paper's twisting law
-(its pressure law, no equivalent control) on the same oracle observer. The per-draw best
-over the oracle tunings is the floor of that family; the preset itself, told nothing, is
-the first row.
+``continuous``'s law and the preset ``holding``'s (the same law with the rest hold,
+``hold_band`` / ``hold_release``) with other observer bandwidths (``obs_omega``), pressure
+corrections (``obs_lp``) and hold bands. The per-draw best over the oracle tunings is the
+floor of that family; the presets ``continuous`` and ``holding`` (obs_lp 50), told nothing,
+are the first rows and are not in it.
 
-    python experiments/objective_oracle.py --draws 60    # 1440 runs, 17 min on the shared
-                                                          # 2 cores (0.7 s a run)
+    python experiments/objective_oracle.py --draws 60 --workers 1
+    # 2700 runs, 15 configurations x 60 draws x 3 structures: 15 min 30 s with one
+    # worker on the shared 2 cores (0.34 s a run)
 """
 
 from __future__ import annotations
@@ -58,32 +62,48 @@ from pneumo_fmu.studies.sweep_spec import case_config
 #: The plant's friction structures the draws run with (None: as drawn, LuGre).
 STRUCTURES = (None, "stribeck", "elastoplastic")
 
-#: The inputs of the paper's twisting law on the oracle observer.
-TWISTING = {"preset": "paper", "law": "twisting", "observer": "high-gain"}
-
 #: The oracle's tuning common to most rows: no start-of-motion window (the told force needs
-#: none), the told force at 30 rad/s, no friction-rate feedforward.
+#: none).
 _QUIET = {"start_window": 0.0}
 
-#: (label, oracle, input changes, gain changes, told force cut-off [rad/s] (0: unfiltered),
-#: friction-rate cut-off [rad/s] (0: no rate feedforward), valve offsets told); oracle
-#: False: the preset as it is, told nothing.
+#: The rest hold of the preset ``holding`` on top of :data:`_QUIET`.
+_HOLD = {**_QUIET, "hold_band": 3e-4, "hold_release": 9e-4}
+
+#: (label, oracle, input changes, gain changes, told force cut-off [rad/s] (0: unfiltered;
+#: None: the friction not told, the configuration's own feedforward kept), friction-rate
+#: cut-off [rad/s] (0: no rate feedforward), valve offsets told); oracle False: the
+#: configuration as it is, told nothing (not in the per-draw best).
 CONFIGURATIONS = (
     ("continuous (the preset, told nothing)", False, {}, {}, 0.0, 0.0, False),
-    ("oracle, the preset's gains, force unfiltered", True, {}, {}, 0.0,
-     estimation.FRICTION_RATE_CUTOFF, True),
-    ("oracle, no window, force at 30 rad/s", True, {}, _QUIET, 30.0, 0.0, True),
-    ("  the same, valve offsets not told", True, {}, _QUIET, 30.0, 0.0, False),
-    ("  obs_omega 60", True, {}, {**_QUIET, "obs_omega": 60.0}, 30.0, 0.0, True),
-    ("  obs_omega 40, L_y 30", True, {}, {**_QUIET, "obs_omega": 40.0, "L_y": 30.0}, 30.0,
+    ("holding, obs_lp 50 (told nothing)", False, {"preset": "holding"}, {"obs_lp": 50.0},
+     0.0, 0.0, False),
+    ("oracle continuous, no window, force at 30 rad/s", True, {}, _QUIET, 30.0, 0.0, True),
+    ("oracle holding, no window, force at 30 rad/s, obs_lp 50", True, {},
+     {**_HOLD, "obs_lp": 50.0}, 30.0, 0.0, True),
+    ("oracle holding, friction not told, obs_lp 100", True, {"preset": "holding"}, {}, None,
      0.0, True),
-    ("  obs_omega 60, L_y 40, force at 10 rad/s", True, {},
-     {**_QUIET, "obs_omega": 60.0, "L_y": 40.0}, 10.0, 0.0, True),
-    ("oracle twisting (the paper's), force at 30 rad/s", True, TWISTING, {}, 30.0, 0.0, True),
+    ("  obs_lp 70", True, {"preset": "holding"}, {"obs_lp": 70.0}, None, 0.0, True),
+    ("  obs_lp 50", True, {"preset": "holding"}, {"obs_lp": 50.0}, None, 0.0, True),
+    ("  obs_lp 30", True, {"preset": "holding"}, {"obs_lp": 30.0}, None, 0.0, True),
+    ("  obs_lp 70, obs_omega 60", True, {"preset": "holding"},
+     {"obs_lp": 70.0, "obs_omega": 60.0}, None, 0.0, True),
+    ("  obs_lp 50, obs_omega 60", True, {"preset": "holding"},
+     {"obs_lp": 50.0, "obs_omega": 60.0}, None, 0.0, True),
+    ("  obs_lp 70, obs_omega 100", True, {"preset": "holding"},
+     {"obs_lp": 70.0, "obs_omega": 100.0}, None, 0.0, True),
+    ("  obs_lp 70, hold 0.5 / 1.5 mm", True, {"preset": "holding"},
+     {"obs_lp": 70.0, "hold_band": 5e-4, "hold_release": 1.5e-3}, None, 0.0, True),
+    ("  obs_lp 50, valve offsets not told", True, {"preset": "holding"}, {"obs_lp": 50.0},
+     None, 0.0, False),
+    ("oracle holding, window kept, force at 10 rad/s, obs_lp 70", True,
+     {"preset": "holding"}, {"obs_lp": 70.0}, 10.0, 0.0, True),
+    ("oracle continuous, no window, force at 30 rad/s, obs_lp 70", True, {},
+     {**_QUIET, "obs_lp": 70.0}, 30.0, 0.0, True),
 )
 
 
-def oracle_config(inputs, structure=None, changes=None, gains=None, oracle=True):
+def oracle_config(inputs, structure=None, changes=None, gains=None, oracle=True,
+                  friction=True):
     """The :class:`SimulationConfig` of one draw under one configuration.
 
     Parameters
@@ -93,13 +113,16 @@ def oracle_config(inputs, structure=None, changes=None, gains=None, oracle=True)
     structure : str, optional
         The plant's friction structure (``bench_effects.friction_model``; None: as drawn).
     changes : dict, optional
-        Input changes (another preset or law, :data:`TWISTING`).
+        Input changes (another preset or law).
     gains : dict, optional
         Gain changes on top of the oracle's.
     oracle : bool
         Give the controller the draw's delay, supply and mass and a LuGre observer (whose
         model :func:`told_plant` replaces by the plant's force), and allocate = 0;
         False: the configuration as the inputs give it.
+    friction : bool
+        With ``oracle``: the LuGre observer whose model the plant's force replaces; False:
+        the configuration's own friction feedforward (the friction not told).
     """
     inputs = {**inputs, **(changes or {})}
     if structure is not None:
@@ -107,8 +130,8 @@ def oracle_config(inputs, structure=None, changes=None, gains=None, oracle=True)
     config, _ = case_config(inputs)
     if not oracle:
         return dataclasses.replace(config, gains=gains_with(config.gains, gains or {}))
-    own = {"obs_delay": line_delay(config), "allocate": False,
-           **{f"lugre_{n}": getattr(BENCH_EFFECTS, n) for n in LUGRE}, **(gains or {})}
+    lugre = {f"lugre_{n}": getattr(BENCH_EFFECTS, n) for n in LUGRE} if friction else {}
+    own = {"obs_delay": line_delay(config), "allocate": False, **lugre, **(gains or {})}
     nominal = config.nominal.replace(p_s=config.bench.p_s, M=config.bench.M)
     return dataclasses.replace(config, nominal=nominal, gains=gains_with(config.gains, own))
 
@@ -117,10 +140,11 @@ def told_plant(told=0.0, rate=estimation.FRICTION_RATE_CUTOFF, valves=True):
     """A context of :func:`friction_oracle.closed_loop`: the controller told the plant.
 
     The controller's LuGre model is replaced by the plant's friction force, low-passed at
-    ``told`` rad/s (0: as it is), and its rate in the jerk feedforward is low-passed at
-    ``rate`` rad/s (0: no feedforward). ``valves``: each valve's null offset (``offset_P``,
-    ``offset_N``) is taken off its command before the plant (the recorded commands, whose
-    activity is scored, are the controller's).
+    ``told`` rad/s (0: as it is; None: the friction not told, the model kept), and its rate
+    in the jerk feedforward is low-passed at ``rate`` rad/s (0: no feedforward).
+    ``valves``: each valve's null offset (``offset_P``, ``offset_N``) is taken off its
+    command before the plant (the recorded commands, whose activity is scored, are the
+    controller's).
     """
 
     @contextlib.contextmanager
@@ -130,17 +154,18 @@ def told_plant(told=0.0, rate=estimation.FRICTION_RATE_CUTOFF, valves=True):
 
         def lugre_step(z, v, h, *params):
             force = plant_friction_force(plant)
-            if told > 0.0 and filtered:  # backward Euler of F' = told (force - F)
+            if told and filtered:  # backward Euler of F' = told (force - F)
                 wh = told * h
                 force = filtered[0] + (force - filtered[0]) * wh / (1.0 + wh)
             filtered[:] = [force]
             return z, force
 
+        lugre_told = lugre_step if told is not None else saved[0]
         if valves:
             step, c = plant.step, plant.const
             plant.step = lambda u_P, u_N, h: step(u_P - c.off_P * c.u_max,
                                                    u_N - c.off_N * c.u_max, h)
-        estimation.lugre_step, estimation.FRICTION_RATE_CUTOFF = lugre_step, rate
+        estimation.lugre_step, estimation.FRICTION_RATE_CUTOFF = lugre_told, rate
         try:
             yield
         finally:
@@ -152,7 +177,7 @@ def told_plant(told=0.0, rate=estimation.FRICTION_RATE_CUTOFF, valves=True):
 def run(inputs, structure, oracle, changes, gains, told, rate, valves):
     """``{metric: value}`` of the bounded metrics of one draw under one configuration (a row
     of :data:`CONFIGURATIONS` without its label)."""
-    config = oracle_config(inputs, structure, changes, gains, oracle)
+    config = oracle_config(inputs, structure, changes, gains, oracle, told is not None)
     data = closed_loop(config, told_plant(told, rate, valves) if oracle else None)
     metrics = RunResult(config, data, 0.0).metrics
     return {k: (v if math.isfinite(v) else math.inf)
@@ -219,15 +244,18 @@ def main(argv=None):
         for structure in STRUCTURES:
             name = structure or "lugre"
             print(f"plant friction {name}:", flush=True)
-            table, oracle_flags = {}, []
+            table, oracle_flags, single, parent = {}, [], {}, ""
             runs[name] = {}
             for label, *configuration in CONFIGURATIONS:
                 rows = pool.map(_run, [(c, structure, *configuration) for c in cases])
                 runs[name][label.strip()] = rows
                 flags = within(rows)
+                table[label.strip()] = fractions(flags)
                 if configuration[0]:
                     oracle_flags.append(flags)
-                table[label.strip()] = fractions(flags)
+                    parent = parent if label.startswith(" ") else label
+                    full = f"{parent}, {label.strip()}" if label.startswith(" ") else label
+                    single[full] = table[label.strip()]["all"]
                 print(_line(label, table[label.strip()]) +
                       f"   ({time.perf_counter() - start:.0f} s)", flush=True)
             # the per-draw best: a draw counts when one oracle tuning keeps it (each bound on
@@ -238,7 +266,10 @@ def main(argv=None):
                 [f["max_pos_error_mm"] & f["max_pressure_error_bar"] for f in oracle_flags],
                 axis=0)))
             table["per-draw best of the oracle tunings"] = best
+            table["best single oracle tuning"] = max(single.items(), key=lambda kv: kv[1])
             print(_line("per-draw best of the oracle tunings", best), flush=True)
+            print("  best single oracle tuning: {} ({:.1f} %)".format(
+                *table["best single oracle tuning"]), flush=True)
             counts, alone = nearest_misses(oracle_flags)
             table["fewest bounds failed"] = counts
             table["failing one bound alone"] = alone
