@@ -26,13 +26,11 @@ RUNS = (("paper's twisting", "paper", {}),
 
 
 def peak_to_peak(data, dwells):
-    """Peak-to-peak position error [mm] over the second half of each dwell ``[(a, b), ...]``."""
-    t = data["time"]
-    out = []
-    for a, b in dwells:
-        e = (data["y"] - data["y_d"])[(t >= a + 0.5 * (b - a)) & (t <= b)]
-        out.append(round(float(e.max() - e.min()) * 1e3, 2))
-    return out
+    """Peak-to-peak position error [mm] over the second half of each dwell ``[(a, b), ...]``,
+    to 0.01 mm."""
+    from pneumo_fmu.model.metrics import dwell_peak_to_peak
+
+    return [round(v, 2) for v in dwell_peak_to_peak(data, dwells)]
 
 
 def main(argv=None):

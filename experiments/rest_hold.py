@@ -53,13 +53,11 @@ LOAD = (50.0, 3.5, 5.0, (3.5, 5.25))
 
 
 def dwell_peak_to_peak(result):
-    """Peak-to-peak position error [mm] over the second half of each dwell."""
-    d, t = result.data, result.data["time"]
-    out = []
-    for a, b in result.config.trajectory_params().dwell_intervals(result.config.duration):
-        e = (d["y"] - d["y_d"])[(t >= a + 0.5 * (b - a)) & (t <= b)]
-        out.append(float(e.max() - e.min()) * 1e3)
-    return out
+    """Peak-to-peak position error [mm] over the second half of each dwell of a run."""
+    from pneumo_fmu.model.metrics import dwell_peak_to_peak as per_dwell
+
+    cfg = result.config
+    return per_dwell(result.data, cfg.trajectory_params().dwell_intervals(cfg.duration))
 
 
 def _commissioned(config, changes):

@@ -22,6 +22,7 @@ __all__ = [
     "bounds_for",
     "within_bounds",
     "compute_metrics",
+    "dwell_peak_to_peak",
     "reaching_time",
     "rms_position_error",
     "air_balance",
@@ -161,6 +162,45 @@ def reaching_time(t, err, tol=REACH_TOLERANCE):
     return float("nan") if last == t.size - 1 else float(t[last + 1])
 
 
+def _steady_window(t, a, b):
+    """The samples of the second half of the dwell [a, b] [s], where a run is at rest."""
+    return (t >= a + 0.5 * (b - a)) & (t <= b)
+
+
+def dwell_peak_to_peak(data, dwell_intervals):
+    """Peak-to-peak of the position error y - y_d over the second half of each dwell [mm].
+
+    The window is that of ``steady_pos_error_mm`` (:func:`compute_metrics`); a stick-slip
+    cycle at rest (hunting) shows as millimetres where a held rod shows its noise.
+
+    Parameters
+    ----------
+    data : numpy structured array
+        A run's data, with ``time`` [s], ``y`` and ``y_d`` [m].
+    dwell_intervals : list of (float, float)
+        Dwell intervals [s] of the reference (``TrajectoryParameters.dwell_intervals``).
+
+    Returns
+    -------
+    list of float
+        One value per dwell [mm] (NaN for a dwell without samples).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> d = np.zeros(5, dtype=[("time", float), ("y", float), ("y_d", float)])
+    >>> d["time"] = [0.0, 1.0, 2.0, 3.0, 4.0]; d["y"] = [0.0, 0.0, 1e-3, -1e-3, 0.0]
+    >>> dwell_peak_to_peak(d, [(0.0, 4.0)])
+    [2.0]
+    """
+    t, err = data["time"], data["y"] - data["y_d"]
+    out = []
+    for a, b in dwell_intervals:
+        e = err[_steady_window(t, a, b)]
+        out.append(float(e.max() - e.min()) * 1e3 if e.size else float("nan"))
+    return out
+
+
 def compute_metrics(data, dwell_intervals, scenario="tracking", load_window=None):
     """Compute the metrics of docs/design.md from a run.
 
@@ -192,7 +232,7 @@ def compute_metrics(data, dwell_intervals, scenario="tracking", load_window=None
         raise ValueError("a run needs at least two samples to compute its metrics")
     steady = 0.0
     for a, b in dwell_intervals:
-        mask = (t >= a + 0.5 * (b - a)) & (t <= b)
+        mask = _steady_window(t, a, b)
         if mask.any():
             steady = max(steady, float(err[mask].mean()))
     out = {

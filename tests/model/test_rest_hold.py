@@ -15,6 +15,7 @@ from pneumo_fmu.model.control import (
     rest_hold,
     twin_refusal,
 )
+from pneumo_fmu.model.metrics import dwell_peak_to_peak
 from pneumo_fmu.model.params import ControllerGains
 
 BAND, RELEASE = 3e-4, 9e-4
@@ -132,13 +133,9 @@ def test_the_rest_hold_is_a_group_of_the_gains():
 
 
 def _dwell_peak_to_peak(result):
-    """Peak-to-peak position error [mm] over the second half of each dwell."""
-    d, t = result.data, result.data["time"]
-    out = []
-    for a, b in result.config.trajectory_params().dwell_intervals(result.config.duration):
-        e = (d["y"] - d["y_d"])[(t >= a + 0.5 * (b - a)) & (t <= b)]
-        out.append(float(e.max() - e.min()) * 1e3)
-    return out
+    """Peak-to-peak position error [mm] over the second half of each dwell of a run."""
+    cfg = result.config
+    return dwell_peak_to_peak(result.data, cfg.trajectory_params().dwell_intervals(cfg.duration))
 
 
 #: The hunting figure [mm]: the peak-to-peak position error in the second half of a dwell,
