@@ -431,7 +431,7 @@ def _metric_bound(text):
 
 
 def _per_column(text):
-    from .sweep_report import parse_per
+    from .sweep_classes import parse_per
 
     try:
         return parse_per(text)
@@ -559,15 +559,14 @@ def cmd_sweep_report(args):
     from ..extras import require
 
     require("sweep", "sweep-report")
+    from .sweep_classes import format_per, summarize_per
     from .sweep_report import (
         band,
         format_band,
-        format_per,
         format_summary,
         plot_band,
         plot_report,
         summarize,
-        summarize_per,
     )
 
     changes = {} if args.bound_mm is None else {"max_pos_error_mm": args.bound_mm}

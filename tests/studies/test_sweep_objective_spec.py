@@ -11,7 +11,7 @@ from conftest import ROOT  # noqa: E402
 
 from pneumo_fmu.model.params import COMP_DELAY_MAX  # noqa: E402
 from pneumo_fmu.studies.examples import copy_examples, example_names, resolve_spec  # noqa: E402
-from pneumo_fmu.studies.sweep_report import classes  # noqa: E402
+from pneumo_fmu.studies.sweep_classes import classes  # noqa: E402
 from pneumo_fmu.studies.sweep_spec import expand_cases, load_spec  # noqa: E402
 
 EXAMPLES = ROOT / "examples"

@@ -10,14 +10,14 @@ import pytest
 
 pytest.importorskip("pandas")
 
-from pneumo_fmu.studies.sweep_report import (  # noqa: E402
+from pneumo_fmu.studies.sweep_classes import (  # noqa: E402
     DEFAULT_BINS,
     classes,
     format_per,
     parse_per,
-    summarize,
     summarize_per,
 )
+from pneumo_fmu.studies.sweep_report import summarize  # noqa: E402
 
 #: (friction_model, drift.p_s [Pa], drift.delay, max pos error [mm], press [bar], status)
 ROWS = [
