@@ -8,10 +8,9 @@ runs the controller once on the bench as it is, identifies a LuGre model from th
 measurements (:func:`identify_lugre`), and returns the gains of :func:`commissioned_gains`:
 the identified Coulomb force as the observer's Coulomb feedforward on the desired velocity
 (``obs_F_ff``), the input delay it measures (:func:`stroke_test`) as ``obs_delay``, and
-the quiet gains of :data:`RETUNED`. The whole LuGre model in the observer tracks better but
-its force rate in the jerk feedforward, the measured delay and the allocation of a
-saturated u_N make the valves busy and give up the pressure (docs/bench.md,
-"Commissioning").
+the gains of :data:`RETUNED`. The whole LuGre model in the observer tracks better, but its
+force rate in the jerk feedforward makes the valves busy, and the allocation of a
+saturated u_N gives up the pressure (docs/bench.md, "Commissioning").
 
 The identification is an equation-error fit on the force balance of the rod. With the
 measured position y, pressures p_P, p_N and a Savitzky-Golay filter S (cubic, ``window``
@@ -38,7 +37,7 @@ dissipativity bound sigma2 F_C / (F_s - F_C). :func:`commission_report` refuses 
 Commissioning also measures the supply pressure and the input delay of the bench from its
 response to a stroke (:func:`stroke_test`), not from its parameters: the supply sets the
 controller's nominal p_s (the range its valve model and pressure law work in), the delay
-the observer's ``obs_delay`` (:data:`DELAY_FRACTION`).
+the observer's ``obs_delay``.
 """
 
 from __future__ import annotations
@@ -53,7 +52,7 @@ from ..model.control import lugre_step
 from ..model.params import LUGRE_PRESET, check_range
 from .codec import gains_with
 
-__all__ = ["COMMISSIONED_GAINS", "RETUNED", "DELAY_FRACTION", "PRESLIDING_RANGE",
+__all__ = ["COMMISSIONED_GAINS", "RETUNED", "PRESLIDING_RANGE",
            "DISSIPATIVITY_MARGIN", "MAX_RELATIVE_RESIDUAL", "AT_BOUND", "CommissioningError",
            "FrictionFit", "Commissioning", "fit_lugre", "identify_lugre", "dissipative_sigma1",
            "line_delay", "response_delay", "stroke_test", "commissioned_gains",
@@ -69,13 +68,6 @@ __all__ = ["COMMISSIONED_GAINS", "RETUNED", "DELAY_FRACTION", "PRESLIDING_RANGE"
 RETUNED = MappingProxyType({"allocate": 0.0})
 #: The gains :func:`commission` sets; the others stay the configuration's.
 COMMISSIONED_GAINS = ("obs_F_c", "obs_F_ff", "lugre_sigma0", "obs_delay", *RETUNED)
-#: Fraction of the measured input delay written as ``obs_delay`` [-]: all of it. Half of it
-#: compensated the lines' transport delay that the bench once counted twice; without it, on
-#: the preset ``holding`` commissioned (5 samples measured on the bench preset), all of it
-#: gives 4 of the first 40 draws of examples/bench-objective.toml within the whole objective
-#: against 3, and the 50 N load step deflects 0.52-0.75 mm against 0.61-0.91 mm at noise
-#: seeds 0-4 (docs/notes/2026-12-18-tune.md).
-DELAY_FRACTION = 1.0
 
 #: Physical range of the pre-sliding displacement F_s / sigma0 of a cylinder's seals [m]:
 #: the identified sigma0 is bounded to F_s / 200 um .. F_s / 10 um.
@@ -452,7 +444,8 @@ def commissioned_gains(gains, friction, delay):
       Coulomb feedforward on the desired velocity, with ``obs_F_c`` = 0 and ``lugre_sigma0``
       = 0 (no LuGre model: its force rate in the jerk feedforward makes u_N busy; the
       Coulomb force on the estimated velocity makes the rest hold hunt);
-    - ``obs_delay`` = ``round(DELAY_FRACTION * delay)`` (``gains``' own when ``delay`` is 0);
+    - ``obs_delay`` = the measured ``delay``, all of it (``gains``' own when ``delay`` is 0;
+      docs/notes/2026-12-18-tune.md compares it with half of it);
     - the gains of :data:`RETUNED`.
 
     Parameters
@@ -475,7 +468,7 @@ def commissioned_gains(gains, friction, delay):
     """
     changes = {"obs_F_ff": float(friction["lugre_F_C"]), "obs_F_c": 0.0, "lugre_sigma0": 0.0}
     if delay:
-        changes["obs_delay"] = int(round(DELAY_FRACTION * delay))
+        changes["obs_delay"] = int(delay)
     return gains_with(gains, {**changes, **RETUNED})
 
 
@@ -561,9 +554,8 @@ def commission_report(config, force=False, max_residual=MAX_RELATIVE_RESIDUAL):
     # the commissioning run without the rest hold: a held rod rests in the dwells, where the
     # run shows the pre-sliding and the breakaway (held, the fit leaves F_s / sigma0 at its
     # bound on the bench preset and trades F_C for the viscous sigma2)
-    run = simulate_reference(dataclasses.replace(
-        config, gains=config.gains.replace(hold_band=0.0)) if config.gains.hold_band
-        else config)
+    run = simulate_reference(dataclasses.replace(config,
+                                                 gains=config.gains.replace(hold_band=0.0)))
     fit = fit_lugre(run.data, config.nominal, config.Ts)  # what the controller knows
     problems = tuple(fit.problems(max_residual))
     if problems and not force:

@@ -448,6 +448,8 @@ def add_sweep_commands(subparsers):
         From ``parser.add_subparsers(...)``; each command's handler is set as ``func``
         (``func(args) -> exit status``).
     """
+    from .sweep_classes import DEFAULT_BINS, MAX_CATEGORIES
+
     sw = subparsers.add_parser(
         "sweep", help="run a parameter sweep of the co-simulation on Dask",
         description="Run every case of a TOML sweep spec through the FMUs on a Dask cluster "
@@ -497,9 +499,10 @@ def add_sweep_commands(subparsers):
     rep.add_argument("--per", type=_per_column, action="append", default=None,
                      metavar="COLUMN[:N]", help="also print the fractions (every bound and "
                      "each alone) per class of an input column (repeatable): per value of a "
-                     "string column or of an integer column of at most 12 values, else per "
-                     "N equal bins between its smallest and largest value (default N = 3), "
-                     "e.g. --per bench_effects.friction_model --per drift.p_s:3")
+                     f"string column or of an integer column of at most {MAX_CATEGORIES} "
+                     "values, else per N equal bins between its smallest and largest value "
+                     f"(default N = {DEFAULT_BINS}), e.g. --per bench_effects.friction_model "
+                     "--per drift.p_s:3")
     rep.add_argument("--json", action="store_true", help="print the summary as JSON")
     rep.set_defaults(func=cmd_sweep_report)
 
